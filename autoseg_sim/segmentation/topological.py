@@ -64,8 +64,14 @@ Per geometric cell (each edge-connected component of it separately):
    every level set of ``h`` in a cell is one curve, apart from stubs inside
    pruned boundary wiggles (cells with clean boundaries have none).  If the
    preferred height fails, the other one is tried, then the linear one (the
-   attempts are recorded in ``failed_attempts``); when none passes,
-   ``StageError`` names the cell and the problem.
+   attempts are recorded in ``failed_attempts``).  When none passes (real
+   exports: a bump whose level loops touch the cell boundary, holes smaller
+   than the prune height, closed parts), the attempt with the fewest failing
+   cells is kept and its failing cells are flagged ``verified: false`` with
+   the problem in ``cell_info`` (and counted in the stage parameters as
+   ``unverified_cells``), so the planner still covers them; with
+   ``require_verified = true`` the stage raises ``StageError`` naming the
+   cell and the problem instead.
 
 Output: a ``StageResult`` named ``topological`` on the cut surface (cells
 vertex-disjoint), ``parent_face`` the input face of each face, each cell's
@@ -137,6 +143,9 @@ class TopologicalConfig:
         the level sets carries noise of the estimated directions that would otherwise put many
         critical levels a hair apart
     snap : relative snap tolerance of the iso-line cuts (default 1e-9)
+    require_verified : raise ``StageError`` when no height function gives verified monotone disks
+        for a cell (default false: keep the best attempt and flag its failing cells
+        ``verified: false``; the built-in scenes always verify)
     """
 
     height_function: str = field(default="auto", metadata={"choices": ("auto", "h1", "h2", "linear")})
@@ -149,6 +158,7 @@ class TopologicalConfig:
     prune_edge_lengths: float = field(default=2.0, metadata={"min": 0.0, "max": 100.0})
     level_tolerance_m: float = field(default=0.0002, metadata={"min": 0.0, "max": 1.0, "unit": "m"})
     snap: float = field(default=1e-9, metadata={"min": 0.0, "lt": 0.5})
+    require_verified: bool = False
 
     def validate(self) -> None:
         """Raise ``InputError`` for values out of range (also when built directly, not from TOML)."""
@@ -165,6 +175,7 @@ class TopologicalConfig:
             (0.0 <= self.prune_edge_lengths <= 100.0, "prune_edge_lengths", "must be in [0, 100]"),
             (0.0 <= self.level_tolerance_m <= 1.0, "level_tolerance_m", "must be in [0, 1]"),
             (0.0 <= self.snap < 0.5, "snap", "must be in [0, 0.5)"),
+            (isinstance(self.require_verified, bool), "require_verified", "must be true or false"),
         ]
         for ok, key, msg in checks:
             if not ok:
@@ -247,6 +258,7 @@ class _WorkResult:
     decomposition: ReebDecomposition
     candidate: _Candidate
     info: dict[str, Any]
+    problems: dict[int, str] = field(default_factory=dict)  # unverified cell -> problem
 
 
 class TopologicalStage:
@@ -337,7 +349,9 @@ class TopologicalStage:
                 for c in range(dec.n_cells):
                     info = dict(res.info)
                     info.update({"height_m": float(heights[c]), "height_min_m": float(hmin[c]),
-                                 "height_max_m": float(hmax[c])})
+                                 "height_max_m": float(hmax[c]), "verified": c not in res.problems})
+                    if c in res.problems:
+                        info["problem"] = res.problems[c]
                     infos.append(info)
                 next_label += dec.n_cells
         V_all = np.concatenate(Vs)
@@ -351,6 +365,7 @@ class TopologicalStage:
             "geometric_cells": int(n_geo),
             "cells": int(next_label),
             "height_functions": {k: int(sum(1 for i in infos if i["height_function"] == k)) for k in HEIGHT_FUNCTIONS},
+            "unverified_cells": int(sum(1 for i in infos if not i["verified"])),
         })
         return StageResult.from_labels(
             self.name, out_surface, np.concatenate(labels), np.concatenate(parent_face),
@@ -437,26 +452,39 @@ class TopologicalStage:
         info["height_sum_h1_m"] = sums["h1"]
         info["height_sum_h2_m"] = sums["h2"]
         failures = []
+        best = None
         for cand in candidates:
             cp = critical_points(s, cand.h)
             dec = reeb_decomposition(s.vertices, s.faces, cand.h, cp.levels, snap=cfg.snap,
                                      prune_height=self._prune_height(s),
                                      level_tolerance=self._level_tolerance(s))
-            if dec.checks.ok.all():
-                info.update({
-                    "height_function": cand.kind,
-                    "reason": cand.reason,
-                    "level_direction": cand.direction,
-                    "height_sum_m": float(dec.checks.height.sum()),
-                    "critical_points": int(len(cp.vertex)),
-                    "critical_levels": int(len(cp.levels)),
-                    "cells_in_parent": int(dec.n_cells),
-                })
-                if failures:
-                    info["failed_attempts"] = failures
-                return _WorkResult(dec, cand, info)
+            ok = dec.checks.ok
+            if best is None or int((~ok).sum()) < int((~best[2].checks.ok).sum()):
+                best = (cand, cp, dec)
+            if ok.all():
+                break
             failures.append(f"{cand.kind}: " + "; ".join(dec.checks.problems()[:3]))
-        raise StageError(self.name, "no height function gives monotone disk cells: " + " | ".join(failures), cell=g)
+        cand, cp, dec = best
+        problems: dict[int, str] = {}
+        if not dec.checks.ok.all():
+            if cfg.require_verified:
+                raise StageError(self.name, "no height function gives monotone disk cells: " + " | ".join(failures),
+                                 cell=g)
+            problems = {int(c): msg.split(": ", 1)[1]
+                        for c, msg in zip(np.flatnonzero(~dec.checks.ok), dec.checks.problems())}
+        info.update({
+            "height_function": cand.kind,
+            "reason": cand.reason if not problems else
+            cand.reason + "; kept unverified: no height function gave monotone disks (fewest failing cells)",
+            "level_direction": cand.direction,
+            "height_sum_m": float(dec.checks.height.sum()),
+            "critical_points": int(len(cp.vertex)),
+            "critical_levels": int(len(cp.levels)),
+            "cells_in_parent": int(dec.n_cells),
+        })
+        if failures:
+            info["failed_attempts"] = failures
+        return _WorkResult(dec, cand, info, problems)
 
     def _prune_height(self, s: Surface) -> float:
         cfg = self.config

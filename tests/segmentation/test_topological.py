@@ -378,7 +378,26 @@ def test_bad_input_and_impossible_cells():
         TopologicalStage().segment(s, Segmentation(s, ()))
     with pytest.raises(InputError, match="another surface"):
         TopologicalStage().segment(s, one_cell(s), curvature=object())
-    # a closed sphere can never be cut into disks by level sets of one height: a loud StageError
+    # a closed sphere can never be cut into disks by level sets of one height: with
+    # require_verified a loud StageError naming the cell ...
     sphere = Surface(*P.sphere(1.0, 0.3))
-    with pytest.raises(StageError, match="cell 0"):
-        TopologicalStage().segment(sphere, one_cell(sphere))
+    with pytest.raises(StageError, match="cell 0.*not a disk"):
+        TopologicalStage(TopologicalConfig(require_verified=True)).segment(sphere, one_cell(sphere))
+    with pytest.raises(InputError, match="require_verified"):
+        TopologicalConfig(require_verified="yes").validate()
+
+
+def test_cells_that_cannot_be_verified_are_kept_and_flagged():
+    # ... and by default the best attempt is kept, its failing cell flagged with the problem,
+    # the surface still partitioned (every face in one cell, area preserved)
+    sphere = Surface(*P.sphere(1.0, 0.3))
+    res = TopologicalStage().segment(sphere, one_cell(sphere))
+    assert res.parameters["unverified_cells"] == res.n_cells == 1
+    (info,) = [c.info for c in res.cells]
+    assert info["verified"] is False and "not a disk" in info["problem"] and "unverified" in info["reason"]
+    assert np.isclose(res.surface.area, sphere.area, rtol=1e-9)
+    assert np.all(res.face_labels == 0)
+    # a cell that verifies says so
+    plane = Surface(*P.plane(1.0, 1.0, 0.25))
+    ok = TopologicalStage().segment(plane, one_cell(plane))
+    assert ok.parameters["unverified_cells"] == 0 and all(c.info["verified"] for c in ok.cells)
