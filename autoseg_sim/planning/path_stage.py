@@ -204,22 +204,38 @@ def _straight_runs(P: np.ndarray, max_turn_deg: float, window_m: float) -> list[
     return [(a0, b0) for a0, b0 in zip(bounds[:-1], bounds[1:]) if b0 > a0]
 
 
-def _dedupe(passes: list[Pass], tol: float) -> list[Pass]:
-    """Drop passes whose every point is within ``tol`` of an earlier pass (two uncovered regions
-    can ask for the same piece of level set)."""
+def _radius_components(tree, radius: float) -> np.ndarray:
+    """Component id of every point of the cKDTree ``tree``: points closer than ``radius`` (metres)
+    are connected."""
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    n = tree.n
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    G = sp.csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return csgraph.connected_components(G, directed=False)[1]
+
+
+def _dedupe(passes: list[Pass], tol: float, existing: list[Pass] = (), share: float = 0.8) -> list[Pass]:
+    """Drop fill passes that repeat a pass already there: a pass is a repeat when at least ``share``
+    of its points lie within ``tol`` (metres) of one pass of ``existing`` or of a pass kept before
+    it.  Two uncovered regions can ask for the same piece of level set, widened pieces of one line
+    overlap, and a round can propose again a piece of an earlier round; each repeat would paint
+    the same strip once more."""
     from scipy.spatial import cKDTree
 
+    trees = [cKDTree(q.points) for q in existing]
     kept: list[Pass] = []
     for p in passes:
         dup = False
-        for q in kept:
-            if abs(q.level_m - p.level_m) <= tol:
-                d, _ = cKDTree(q.points).query(p.points)
-                if np.all(d <= tol):
-                    dup = True
-                    break
+        for tree in trees:
+            d, _ = tree.query(p.points, distance_upper_bound=tol)
+            if np.mean(d <= tol) >= share:
+                dup = True
+                break
         if not dup:
             kept.append(p)
+            trees.append(cKDTree(p.points))
     return kept
 
 
@@ -626,14 +642,16 @@ class PathDecomposer:
         to a tip or a corner is rounded, the regular offsets leave regions
         further than half a spacing from every pass (level sets that would
         reach them leave the cell first, or cross them in pieces too short to
-        paint).  Each round takes the uncovered regions (connected faces whose
-        centroids are outside every band), largest first, and for each region
-        the first candidate of ``_gap_candidates`` in the order offsets, edge
-        offsets, lines along the region's long axis whose bands cover at least
-        ``FILL_PREFER`` of the uncovered area the best candidate covers (so
-        fill passes run with the cell's passes wherever that covers the gap);
-        rounds repeat
-        (at most ``FILL_ROUNDS``) until at most ``FILL_TRIGGER`` of the cell is
+        paint).  Each round takes the uncovered regions (faces whose centroids
+        are outside every band, grouped when within half a spacing of each
+        other, so a row of specks along a cell edge is one region), largest
+        first, and for each region the first candidate of ``_gap_candidates``
+        in the order offsets, edge offsets, lines along the region's long axis
+        whose bands cover at least ``FILL_PREFER`` of the uncovered area the
+        best candidate covers (so fill passes run with the cell's passes
+        wherever that covers the gap); candidates that repeat a pass already
+        there are dropped (``_dedupe``).  Rounds repeat (at most
+        ``FILL_ROUNDS``) until at most ``FILL_TRIGGER`` of the cell is
         uncovered or no candidate covers anything new.  Regions are taken
         while the uncovered area left after them would exceed half of
         ``FILL_TRIGGER``, so tiny specks do not each get a pass.
@@ -656,15 +674,17 @@ class PathDecomposer:
                 b = CurveDistanceSolver(s).boundary_distance()
                 if not np.all(np.isfinite(b)):
                     b = np.full(s.n_vertices, np.nan)
-            sub = s.submesh(unc)
-            comp = sub.surface.face_components
+            tree_unc = cKDTree(C[unc])
+            # gaps: uncovered faces within half a spacing of each other are one region (a strip
+            # between the last pass and the edge is often a row of specks one face apart; one
+            # fill pass along the row, not one per speck)
+            comp = _radius_components(tree_unc, 0.5 * self.spacing_m)
             g_area = np.bincount(comp, weights=A[unc])
             order = np.argsort(-g_area)
             left = A[unc].sum() - np.cumsum(g_area[order])  # uncovered area left after this gap
-            tree_unc = cKDTree(C[unc])
             new: list[Pass] = []
             for k, rest_area in zip(order.tolist(), left.tolist()):
-                gap = sub.face_index[comp == k]
+                gap = unc[comp == k]
                 best, best_area, best_len = None, 0.0, np.inf
                 scored = []
                 for cand in self._gap_candidates(s, d, None if np.isnan(b).any() else b, gap, ex):
@@ -688,7 +708,7 @@ class PathDecomposer:
                     new.extend(best)
                 if rest_area <= 0.5 * FILL_TRIGGER * total:
                     break
-            new = _dedupe(new, 0.25 * step)
+            new = _dedupe(new, 0.25 * self.spacing_m, list(passes) + out)
             if not new:
                 break
             before = A[unc].sum()

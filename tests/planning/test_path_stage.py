@@ -136,3 +136,46 @@ def test_piece_without_a_usable_split_is_planned_along_another_direction():
     long_passes = [p for p in r.passes if p.length_m >= r.parameters["min_pass_length_m"]]
     assert long_passes and max(abs(p.mean_geodesic_curvature_per_m) for p in long_passes) <= limit
     assert min(c["band_coverage"] for c in r.cells) >= 0.99
+
+
+def test_fill_passes_do_not_repeat_each_other():
+    # extruded_hole at 2 cm: the strip between the last pass beside the window and the cell edge
+    # is left uncovered as a row of specks one face apart; it must get one fill pass along the
+    # row, not one overlapping piece per speck (which painted the strip many times over)
+    from scipy.spatial import cKDTree
+
+    from autoseg_sim.planning.plan import PlanConfig, plan
+    from autoseg_sim.scenes.registry import scene
+    from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
+
+    sc = scene("extruded_hole", resolution=0.02)
+    seg = segment(sc.surface, SegmentConfig.from_tables(sc.stage_config))
+    r = plan(sc.surface, seg, PlanConfig.from_mapping(sc.stage_config["plan"]))
+    tol = 0.25 * r.parameters["spacing_m"]
+    fills = [p for p in r.passes if p.fill]
+    assert min(c["band_coverage"] for c in r.cells) >= 0.99
+    for i, p in enumerate(fills):
+        for j, q in enumerate(r.passes):
+            if q is p:
+                continue
+            d, _ = cKDTree(q.points).query(p.points)
+            assert np.mean(d <= tol) < 0.8, f"fill pass {i} repeats pass {j} of cell {q.cell}"
+    assert len(fills) <= 20
+
+
+def test_dedupe_and_radius_components():
+    from scipy.spatial import cKDTree
+
+    from autoseg_sim.planning.offset_passes import make_pass
+    from autoseg_sim.planning.path_stage import _dedupe, _radius_components
+
+    x = np.linspace(0.0, 0.3, 31)
+    line = lambda y, x0=0.0: make_pass(np.c_[x + x0, np.full_like(x, y), np.zeros_like(x)],  # noqa: E731
+                                       np.tile([0.0, 0.0, 1.0], (len(x), 1)), y, False, 0.01, 0.02, fill=True)
+    a, shifted, near, apart = line(0.0), line(0.0, 0.02), line(0.004), line(0.05)
+    kept = _dedupe([a, shifted, near, apart], 0.01)
+    assert kept == [a, apart]
+    assert _dedupe([apart], 0.01, existing=[a]) == [apart] and _dedupe([near], 0.01, existing=[a]) == []
+    pts = np.array([[0.0, 0, 0], [0.03, 0, 0], [0.06, 0, 0], [0.5, 0, 0]])
+    comp = _radius_components(cKDTree(pts), 0.035)
+    assert comp[0] == comp[1] == comp[2] != comp[3]
