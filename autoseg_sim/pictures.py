@@ -70,17 +70,81 @@ def _shade(rgba: np.ndarray, normals: np.ndarray, view: View) -> np.ndarray:
     return out
 
 
+#: Surfaces with more faces are drawn from a vertex-clustered copy (matplotlib draws every face as
+#: a Python object: a million faces take minutes per view; at picture size the copy looks the same).
+MAX_DRAWN_FACES = 150_000
+
+
+def drawing_mesh(V: np.ndarray, F: np.ndarray,
+                 max_faces: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A copy of the mesh ``V (n, 3), F (m, 3)`` with at most about ``max_faces`` faces, for drawing.
+
+    Vertex clustering on a grid whose cell is sized from the surface area so that about
+    ``max_faces`` faces remain (default ``MAX_DRAWN_FACES``; grown until they do): vertices in one grid cell merge into their
+    mean, faces that collapse are dropped, and each remaining face keeps the first input face that
+    maps to it.  Returns ``(V2 (n2, 3), F2 (m2, 3), source (m2,))``, ``source`` the input face each
+    drawn face stands for (its colour and normal).  A mesh already small enough is returned as is
+    (``source = arange(m)``).  Inputs are not modified.
+
+    >>> from autoseg_sim.geometry import primitives as P
+    >>> V, F = P.plane(1.0, 1.0, 0.01)
+    >>> V2, F2, src = drawing_mesh(V, F, max_faces=5000)
+    >>> len(F) > 5000 >= len(F2) > 2000, bool(np.all(src < len(F)))
+    (True, True)
+    """
+    if max_faces is None:
+        max_faces = MAX_DRAWN_FACES
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    m = len(F)
+    if m <= max_faces:
+        return V, F, np.arange(m)
+    area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1).sum()
+    cell = np.sqrt(2.0 * max(area, 1e-300) / max_faces)
+    lo = V.min(axis=0)
+    while True:
+        cluster = _row_ids(np.floor((V - lo) / cell).astype(np.int64))
+        C = cluster[F]
+        ok = (C[:, 0] != C[:, 1]) & (C[:, 1] != C[:, 2]) & (C[:, 0] != C[:, 2])
+        idx = np.flatnonzero(ok)
+        fid = _row_ids(np.sort(C[idx], axis=1))
+        first = np.full(int(fid.max()) + 1 if len(fid) else 0, len(idx))
+        np.minimum.at(first, fid, np.arange(len(idx)))
+        source = idx[np.sort(first)]
+        if len(source) <= max_faces:
+            break
+        cell *= 1.2
+    k = int(cluster.max()) + 1
+    cnt = np.bincount(cluster, minlength=k).astype(np.float64)
+    V2 = np.stack([np.bincount(cluster, weights=V[:, j], minlength=k) for j in range(3)], axis=1) / cnt[:, None]
+    return V2, C[source], source
+
+
+def _row_ids(rows: np.ndarray) -> np.ndarray:
+    """(n,) id of each row of the int array ``rows (n, k)``: equal rows get equal ids (by sorting)."""
+    if len(rows) == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort(rows.T[::-1])
+    r = rows[order]
+    new = np.r_[True, np.any(r[1:] != r[:-1], axis=1)]
+    ids = np.empty(len(rows), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
+
+
 def _draw_views(fig, surface: Surface, face_rgba: np.ndarray, views: Sequence[View], gridspec):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    V, F = surface.vertices, surface.faces
+    V, F, source = drawing_mesh(surface.vertices, surface.faces)
     tris = V[F]
+    face_rgba = np.asarray(face_rgba)[source]
+    normals = np.asarray(surface.face_normals)[source]
     lo, hi = surface.bounds
     ext = np.maximum(hi - lo, 1e-3 * max(float((hi - lo).max()), 1e-9))
     centre = 0.5 * (lo + hi)
     for k, view in enumerate(views):
         ax = fig.add_subplot(gridspec[k], projection="3d")
-        pc = Poly3DCollection(tris, facecolors=_shade(face_rgba, surface.face_normals, view),
+        pc = Poly3DCollection(tris, facecolors=_shade(face_rgba, normals, view),
                               linewidths=0.0, edgecolors="none", antialiased=False)
         ax.add_collection3d(pc)
         ax.set_xlim(centre[0] - ext[0] / 2, centre[0] + ext[0] / 2)

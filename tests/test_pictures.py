@@ -148,3 +148,24 @@ def test_vertex_to_face_and_bad_lengths(plane):
 def test_docstring_examples():
     result = doctest.testmod(pictures, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_large_surfaces_are_drawn_from_a_clustered_copy(tmp_path, monkeypatch):
+    # a fine plane with more faces than the drawing limit: drawn from a vertex-clustered copy that
+    # keeps the cells' area shares in the picture (and the input arrays untouched)
+    fine = Surface(*P.plane(1.0, 1.0, 0.01))
+    V0, F0 = fine.vertices.copy(), fine.faces.copy()
+    V2, F2, src = pictures.drawing_mesh(fine.vertices, fine.faces, max_faces=4000)
+    assert len(F2) <= 4000 < len(fine.faces) and len(F2) > 1500
+    assert np.array_equal(fine.vertices, V0) and np.array_equal(fine.faces, F0)
+    area2 = 0.5 * np.linalg.norm(np.cross(V2[F2[:, 1]] - V2[F2[:, 0]], V2[F2[:, 2]] - V2[F2[:, 0]]), axis=1).sum()
+    assert area2 == pytest.approx(fine.area, rel=0.05)  # no holes
+    same = pictures.drawing_mesh(fine.vertices, fine.faces, max_faces=len(fine.faces))
+    assert same[1] is fine.faces or np.array_equal(same[1], fine.faces)
+    monkeypatch.setattr(pictures, "MAX_DRAWN_FACES", 4000)
+    labels = quadrant_labels(fine)
+    areas = np.bincount(labels, weights=fine.face_areas) / fine.area
+    out = tmp_path / "cells.png"
+    render_cells([("geometric", fine, labels)], out, view=TOP)
+    counts = np.array([count_color(read_rgb(out), c) for c in cell_colors(4)])
+    np.testing.assert_allclose(counts / counts.sum(), areas, atol=0.03)
