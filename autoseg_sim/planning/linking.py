@@ -51,7 +51,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.surface import Surface
 from .offset_passes import Pass
-from .tool_poses import tool_frames
+from .tool_poses import smooth_pass, tool_frames
 
 #: Turning rate used to time pure re-orientations (rad/s).
 ANGULAR_SPEED_RAD_S = math.pi
@@ -236,6 +236,7 @@ class LinkOptions:
     clearance_m: float
     turn_samples: int = 9
     speed_reference: str = "surface"
+    smoothing_m: float = 0.0  # Gaussian smoothing of the tool path along each pass (tool_poses.smooth_pass)
 
 
 def order_passes(passes: list[Pass], start: np.ndarray | None = None) -> list[tuple[int, bool]]:
@@ -322,18 +323,19 @@ class CellLinker:
     def pass_waypoints(self, p: Pass, pass_id: int) -> Waypoints:
         """Waypoints of one pass in its point order: overshoot in, the pass, overshoot out."""
         o = self.o
-        T = p.reference_tangents if p.reference_tangents is not None else np.gradient(p.points, axis=0)
-        W = tool_frames(p.points, p.normals, T, o.standoff_m)
+        P, N = smooth_pass(p.points, p.normals, o.smoothing_m, p.closed)
+        T = p.reference_tangents if p.reference_tangents is not None else np.gradient(P, axis=0)
+        W = tool_frames(P, N, T, o.standoff_m)
         if p.closed:
             W = np.concatenate([W, W[:1]])
             k = len(W)
-            pts = np.concatenate([p.points, p.points[:1]])
+            pts = np.concatenate([P, P[:1]])
             return Waypoints(W, np.ones(k, bool), np.full(k, p.cell, np.int64), np.full(k, pass_id, np.int64),
                              self._pass_speeds(pts, W, p.speed_factor), np.ones(k - 1, dtype=bool))
-        speeds = self._pass_speeds(p.points, W, p.speed_factor)
-        reach = min(max(2.0 * float(np.linalg.norm(p.points[1] - p.points[0])), 0.02), p.length_m)
-        t0 = _travel_tangent(p.points, p.normals, False, reach)
-        t1 = _travel_tangent(p.points, p.normals, True, reach)
+        speeds = self._pass_speeds(P, W, p.speed_factor)
+        reach = min(max(2.0 * float(np.linalg.norm(P[1] - P[0])), 0.02), p.length_m)
+        t0 = _travel_tangent(P, N, False, reach)
+        t1 = _travel_tangent(P, N, True, reach)
         parts = [W]
         spray = [np.ones(len(W), bool)]
         seg_v = [speeds]

@@ -101,6 +101,9 @@ class PlanConfig:
         for the raster baseline (the plain plane slicer)
     max_speed_m_s : the fastest a pass may be painted under ``pass_speed = "area"`` (default 1.5 m/s,
         the top of the 0.6-1.5 m/s robot TCP speeds of NOTES.md)
+    path_smoothing_m : the tool path along each pass is the pass smoothed with a Gaussian of this
+        standard deviation over the arc length (``tool_poses.smooth_pass``; default 0.02 m, 0 = off):
+        iso-lines on a mesh carry mesh-scale kinks that make a robot slow down at paint speed
     """
 
     planner: str = field(default="hierarchical", metadata={"choices": PLANNERS})
@@ -119,6 +122,7 @@ class PlanConfig:
     max_cells_per_cell: int = field(default=64, metadata={"min": 1, "max": 100000})
     pass_speed: str | None = field(default=None, metadata={"choices": PASS_SPEEDS})
     max_speed_m_s: float = field(default=1.5, metadata={"gt": 0.0, "max": 10.0, "unit": "m/s"})
+    path_smoothing_m: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "unit": "m"})
 
     def __post_init__(self):
         self.validate()
@@ -233,6 +237,7 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "max_cells_per_cell": int(config.max_cells_per_cell),
         "pass_speed": config.pass_speed or ("constant" if config.planner == "raster" else "area"),
         "max_speed_m_s": float(config.max_speed_m_s),
+        "path_smoothing_m": float(config.path_smoothing_m),
         "source": source,
     }
     p.update(extra)
@@ -245,7 +250,7 @@ def _link(surface: Surface, passes: list[Pass], cell_ids: list[int], p: Mapping[
     air = AirMover(checker, p["retract_m"], p["air_speed_m_s"])
     opts = LinkOptions(standoff_m=p["standoff_m"], speed_m_s=p["speed_m_s"], overshoot_m=p["overshoot_m"],
                        turn_max_m=p["turn_max_m"], clearance_m=p["clearance_m"],
-                       speed_reference=p["speed_reference"])
+                       speed_reference=p["speed_reference"], smoothing_m=p["path_smoothing_m"])
     linker = CellLinker(opts, checker, air)
     seqs: list[Waypoints] = []
     counts: list[dict] = []

@@ -86,3 +86,82 @@ def tool_frames(points, normals, tangents, standoff_m: float) -> np.ndarray:
     W[:, :3, 2] = z
     W[:, :3, 3] = P + standoff_m * N
     return W
+
+
+def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Gaussian smoothing of a pass polyline and its normals along the arc length.
+
+    Iso-lines traced on a mesh bend at every mesh edge (the facets' dihedral angles: a few degrees
+    at most points, over ten at some), and a robot following them at paint speed must slow down at
+    each kink (joint accelerations), which is what thickens the film.  Points and normals are
+    averaged with the same Gaussian weights over the arc length (points within 4 sigma).  On an open
+    polyline the standard deviation shrinks towards the ends to a quarter of the distance to the
+    nearer end (so every window is symmetric and inside the pass: a straight pass stays straight,
+    the end points stay where they are); closed ones wrap around.  On a surface of normal curvature
+    k the smoothed points lie about k sigma^2 / 2 inside the surface (0.4 mm at k = 2 1/m, sigma
+    2 cm); on a sphere the smoothed normal is exactly the normal at the smoothed point.
+
+    Parameters
+    ----------
+    points : (k, 3) float64, metres;  normals : (k, 3) unit normals
+    sigma_m : metres (>= 0; 0 returns copies of the inputs)
+    closed : the polyline is a loop (its last point joins its first)
+
+    Returns
+    -------
+    (points (k, 3), normals (k, 3) unit): new arrays; the inputs are not modified.
+
+    Example
+    -------
+    >>> s = np.linspace(0.0, 1.0, 101)
+    >>> zig = np.c_[s, 0.002 * (-1.0) ** np.arange(101), np.zeros(101)]  # 2 mm zig-zag
+    >>> P, N = smooth_pass(zig, np.tile([0.0, 0, 1], (101, 1)), 0.02)
+    >>> bool(np.abs(P[10:-10, 1]).max() < 1e-4), P[0].tolist() == zig[0].tolist()
+    (True, True)
+    """
+    P = np.array(points, dtype=np.float64)
+    N = np.array(normals, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3 or N.shape != P.shape:
+        raise InputError("smooth_pass needs points and normals of the same shape (k, 3)")
+    sigma = float(sigma_m)
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise InputError(f"pass smoothing must be >= 0 m, got {sigma_m!r}")
+    k = len(P)
+    if sigma == 0 or k < 3:
+        return P, _unit(N)
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if closed:
+        total = s[-1] + float(np.linalg.norm(P[0] - P[-1]))
+        if total <= 0:
+            return P, _unit(N)
+        reps = int(np.ceil(4.0 * sigma / total))
+        shifts = np.arange(-reps, reps + 1)
+        S = np.concatenate([s + m * total for m in shifts])
+        PP = np.tile(P, (len(shifts), 1))
+        NN = np.tile(N, (len(shifts), 1))
+        sig = np.full(k, sigma)
+    else:
+        S, PP, NN = s, P, N
+        sig = np.minimum(sigma, 0.25 * np.minimum(s, s[-1] - s))
+    reach = 4.0 * sig
+    lo = np.searchsorted(S, s - reach, side="left")
+    hi = np.searchsorted(S, s + reach, side="right")
+    outP = P.copy()
+    outN = N.copy()
+    for i0 in range(0, k, 256):
+        i1 = min(i0 + 256, k)
+        j0, j1 = int(lo[i0:i1].min()), int(hi[i0:i1].max())
+        d = S[None, j0:j1] - s[i0:i1, None]
+        sg = sig[i0:i1, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = np.where(np.abs(d) <= 4.0 * sg, np.exp(-0.5 * (d / np.where(sg > 0, sg, 1.0)) ** 2), 0.0)
+        w[sg[:, 0] <= 0] = 0.0
+        tot = w.sum(axis=1)
+        ok = tot > 0
+        rows = np.arange(i0, i1)[ok]
+        outP[rows] = (w[ok] @ PP[j0:j1]) / tot[ok, None]
+        outN[rows] = (w[ok] @ NN[j0:j1]) / tot[ok, None]
+    bad = np.linalg.norm(outN, axis=1) < 1e-9
+    outN[bad] = N[bad]
+    return outP, _unit(outN)

@@ -11,7 +11,10 @@ from autoseg_sim.geometry.surface import Surface
 from autoseg_sim.planning.linking import ClearanceChecker
 from autoseg_sim.planning.path_stage import single_cell_segmentation
 from autoseg_sim.planning.plan import PlanConfig, plan, resolve_parameters
+from autoseg_sim.planning.tool_poses import smooth_pass
 from autoseg_sim.trajectory import Trajectory
+
+CAP_RADIUS = 0.5  # the cap fixture (tests/planning/conftest.py)
 
 SPEED = 0.8
 
@@ -93,28 +96,64 @@ def test_plane_with_oblique_passes_is_covered_and_straight(rigid_motion):
 
 
 # ------------------------------------------------------------------ cap
-@pytest.fixture(scope="module")
-def cap_plan(cap):
+def _cap_plan(cap, smoothing_m):
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
     return plan(cap, seg, PlanConfig(spacing_m=0.04, speed_m_s=SPEED, standoff_m=0.2, overshoot_m=0.06,
-                                     geodesic_curvature_limit_per_m=2.0))
+                                     geodesic_curvature_limit_per_m=2.0, path_smoothing_m=smoothing_m))
 
 
-def test_tool_poses_on_the_cap(cap_plan):
-    r = cap_plan
+@pytest.fixture(scope="module")
+def cap_plan(cap):
+    return _cap_plan(cap, PlanConfig().path_smoothing_m)
+
+
+@pytest.mark.parametrize("smoothing_m", [0.0, None])
+def test_tool_poses_on_the_cap(cap_plan, cap, smoothing_m):
+    r = cap_plan if smoothing_m is None else _cap_plan(cap, smoothing_m)
+    sigma = r.parameters["path_smoothing_m"]
+    assert sigma == (0.02 if smoothing_m is None else 0.0)
     tr = r.trajectory
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
         W = tr.world_from_tool[idx]
         assert len(idx) == len(p.points)
         bell = W[:, :3, 3]
-        # standoff exact along the (interpolated) surface normal
-        assert np.allclose(np.linalg.norm(bell - p.points, axis=1), 0.2, atol=1e-6)
-        assert np.allclose(bell, p.points + 0.2 * p.normals, atol=1e-6)
+        # the tool path is the pass smoothed along its arc length (unsmoothed: the pass itself),
+        # the bell exactly at the standoff along its normal
+        P, N = smooth_pass(p.points, p.normals, sigma, p.closed)
+        assert np.allclose(np.linalg.norm(bell - P, axis=1), 0.2, atol=1e-6)
+        assert np.allclose(bell, P + 0.2 * N, atol=1e-6)
+        # the bell stays at the standoff from the sphere: exactly (up to the mesh's facets, 0.1 mm)
+        # without smoothing; within k sigma^2 / 2 (0.4 mm) more with it
+        off = np.abs(np.linalg.norm(bell, axis=1) - (CAP_RADIUS + 0.2))
+        assert off.max() < 2e-4 + 0.5 * sigma ** 2 / CAP_RADIUS * 1.1
         # spray axis anti-parallel to the sphere's normal at the point
-        n_exact = p.points / np.linalg.norm(p.points, axis=1, keepdims=True)
+        n_exact = P / np.linalg.norm(P, axis=1, keepdims=True)
         cosang = -np.einsum("ij,ij->i", W[:, :3, 2], n_exact)
         assert np.degrees(np.arccos(np.clip(cosang, -1, 1))).max() < 0.5
+
+
+def test_smoothing_removes_the_kinks_of_the_tool_path():
+    # iso-lines bend at every edge of a faceted mesh (here a coarse cap, 6 cm edges); the smoothed
+    # tool path turns far less from one waypoint to the next (what the joint accelerations see)
+    from autoseg_sim.geometry.primitives import hemisphere
+
+    cap = Surface(*hemisphere(CAP_RADIUS, 0.06))
+    def turn_deg(r):
+        out = []
+        tr = r.trajectory
+        for k in range(len(r.passes)):
+            P = tr.world_from_tool[np.flatnonzero((tr.pass_id == k) & tr.spray_on), :3, 3]
+            if len(P) < 3:
+                continue
+            u = np.diff(P, axis=0)
+            u /= np.linalg.norm(u, axis=1, keepdims=True)
+            out.append(np.degrees(np.arccos(np.clip((u[1:] * u[:-1]).sum(axis=1), -1, 1))))
+        return np.concatenate(out)
+
+    raw, smooth = turn_deg(_cap_plan(cap, 0.0)), turn_deg(_cap_plan(cap, 0.02))
+    assert np.percentile(smooth, 99) < 0.5 * np.percentile(raw, 99)
+    assert smooth.max() < raw.max()
 
 
 def test_spray_speed_overshoot_and_turns(cap_plan, cap):
@@ -132,7 +171,8 @@ def test_spray_speed_overshoot_and_turns(cap_plan, cap):
     assert np.allclose(seg_speed[tr.segment_spray], SPEED * factor[tr.segment_spray] * (R + 0.2) / R, rtol=2e-3)
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
-        surf_speed = np.linalg.norm(np.diff(p.points, axis=0), axis=1) / np.diff(tr.time_s[idx])
+        P, _ = smooth_pass(p.points, p.normals, r.parameters["path_smoothing_m"], p.closed)  # the tool path's
+        surf_speed = np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(tr.time_s[idx])  # surface point
         assert np.allclose(surf_speed, SPEED * p.speed_factor, rtol=1e-9)
     # spray on exactly over pass points: every spray-on waypoint belongs to a pass
     assert np.all(tr.pass_id[tr.spray_on] >= 0)
@@ -274,7 +314,8 @@ def test_area_speeds_share_the_overlap_at_a_cut_and_keep_openings():
     tr = r.trajectory
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
-        v = np.linalg.norm(np.diff(p.points, axis=0), axis=1) / np.diff(tr.time_s[idx])
+        P, _ = smooth_pass(p.points, p.normals, r.parameters["path_smoothing_m"], p.closed)
+        v = np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(tr.time_s[idx])
         assert np.allclose(v, 0.5 * p.speed_factor, rtol=1e-9)
     # "constant" keeps every pass at the planned speed; the top speed caps the factor
     c = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, standoff_m=0.2, pass_speed="constant"))
