@@ -94,12 +94,16 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
     Iso-lines traced on a mesh bend at every mesh edge (the facets' dihedral angles: a few degrees
     at most points, over ten at some), and a robot following them at paint speed must slow down at
     each kink (joint accelerations), which is what thickens the film.  Points and normals are
-    averaged with the same Gaussian weights over the arc length (points within 4 sigma).  On an open
-    polyline the standard deviation shrinks towards the ends to a quarter of the distance to the
-    nearer end (so every window is symmetric and inside the pass: a straight pass stays straight,
-    the end points stay where they are); closed ones wrap around.  On a surface of normal curvature
-    k the smoothed points lie about k sigma^2 / 2 inside the surface (0.4 mm at k = 2 1/m, sigma
-    2 cm); on a sphere the smoothed normal is exactly the normal at the smoothed point.
+    averaged with the same Gaussian weights over the arc length (points within 4 sigma); closed
+    polylines wrap around.  Open ones are padded at each end by reflection about the end: odd for
+    the points (``2 p_end - p``, a linear continuation: a straight pass stays straight and its end
+    points stay put), even for the normals (``n``: the spray axis stops turning at the pass end, so
+    it runs smoothly into the overshoot, which keeps the end orientation; a spray axis still
+    turning at the end makes the wrist stop dead there).  Within 4 sigma of an end the axis
+    therefore lags the surface normal by up to about 0.8 k sigma (k the normal curvature along the
+    pass: 1.8 degrees at k = 2 1/m, sigma 2 cm); elsewhere it is the smoothed normal.  On a surface
+    of normal curvature k the smoothed points lie about k sigma^2 / 2 inside the surface (0.4 mm
+    at k = 2 1/m, sigma 2 cm).
 
     Parameters
     ----------
@@ -116,7 +120,7 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
     >>> s = np.linspace(0.0, 1.0, 101)
     >>> zig = np.c_[s, 0.002 * (-1.0) ** np.arange(101), np.zeros(101)]  # 2 mm zig-zag
     >>> P, N = smooth_pass(zig, np.tile([0.0, 0, 1], (101, 1)), 0.02)
-    >>> bool(np.abs(P[10:-10, 1]).max() < 1e-4), P[0].tolist() == zig[0].tolist()
+    >>> bool(np.abs(P[10:-10, 1]).max() < 1e-4), bool(np.allclose(P[0], zig[0], atol=1e-12))
     (True, True)
     """
     P = np.array(points, dtype=np.float64)
@@ -131,37 +135,34 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
         return P, _unit(N)
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
+    reach = 4.0 * sigma
     if closed:
         total = s[-1] + float(np.linalg.norm(P[0] - P[-1]))
         if total <= 0:
             return P, _unit(N)
-        reps = int(np.ceil(4.0 * sigma / total))
+        reps = int(np.ceil(reach / total))
         shifts = np.arange(-reps, reps + 1)
         S = np.concatenate([s + m * total for m in shifts])
         PP = np.tile(P, (len(shifts), 1))
         NN = np.tile(N, (len(shifts), 1))
-        sig = np.full(k, sigma)
     else:
-        S, PP, NN = s, P, N
-        sig = np.minimum(sigma, 0.25 * np.minimum(s, s[-1] - s))
-    reach = 4.0 * sig
+        a = np.flatnonzero((s > 0) & (s <= reach))[::-1]
+        b = np.flatnonzero((s < s[-1]) & (s >= s[-1] - reach))[::-1]
+        S = np.concatenate([-s[a], s, 2 * s[-1] - s[b]])
+        PP = np.concatenate([2 * P[0] - P[a], P, 2 * P[-1] - P[b]])
+        NN = np.concatenate([N[a], N, N[b]])
     lo = np.searchsorted(S, s - reach, side="left")
     hi = np.searchsorted(S, s + reach, side="right")
-    outP = P.copy()
-    outN = N.copy()
+    outP = np.empty_like(P)
+    outN = np.empty_like(N)
     for i0 in range(0, k, 256):
         i1 = min(i0 + 256, k)
         j0, j1 = int(lo[i0:i1].min()), int(hi[i0:i1].max())
         d = S[None, j0:j1] - s[i0:i1, None]
-        sg = sig[i0:i1, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            w = np.where(np.abs(d) <= 4.0 * sg, np.exp(-0.5 * (d / np.where(sg > 0, sg, 1.0)) ** 2), 0.0)
-        w[sg[:, 0] <= 0] = 0.0
-        tot = w.sum(axis=1)
-        ok = tot > 0
-        rows = np.arange(i0, i1)[ok]
-        outP[rows] = (w[ok] @ PP[j0:j1]) / tot[ok, None]
-        outN[rows] = (w[ok] @ NN[j0:j1]) / tot[ok, None]
+        w = np.exp(-0.5 * (d / sigma) ** 2) * (np.abs(d) <= reach)
+        w /= w.sum(axis=1, keepdims=True)
+        outP[i0:i1] = w @ PP[j0:j1]
+        outN[i0:i1] = w @ NN[j0:j1]
     bad = np.linalg.norm(outN, axis=1) < 1e-9
     outN[bad] = N[bad]
     return outP, _unit(outN)

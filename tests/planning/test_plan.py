@@ -102,6 +102,24 @@ def _cap_plan(cap, smoothing_m):
                                      geodesic_curvature_limit_per_m=2.0, path_smoothing_m=smoothing_m))
 
 
+def _away_from_pass_ends(r) -> np.ndarray:
+    """(len(trajectory) - 1,) bool: spray segments further than 4 smoothing sigmas from the ends of
+    their open pass (there the spray axis of the smoothed tool path stops turning, so the bell's
+    speed is not the surface speed scaled by (R + standoff) / R; ``tool_poses.smooth_pass``)."""
+    tr = r.trajectory
+    sigma = r.parameters["path_smoothing_m"]
+    keep = tr.segment_spray.copy()
+    for k, p in enumerate(r.passes):
+        if p.closed or sigma == 0:
+            continue
+        idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
+        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p.points, axis=0), axis=1))]
+        near = np.minimum(s, s[-1] - s) < 4 * sigma
+        bad = idx[:-1][near[:-1] | near[1:]]
+        keep[bad] = False
+    return keep
+
+
 @pytest.fixture(scope="module")
 def cap_plan(cap):
     return _cap_plan(cap, PlanConfig().path_smoothing_m)
@@ -127,10 +145,16 @@ def test_tool_poses_on_the_cap(cap_plan, cap, smoothing_m):
         # without smoothing; within k sigma^2 / 2 (0.4 mm) more with it
         off = np.abs(np.linalg.norm(bell, axis=1) - (CAP_RADIUS + 0.2))
         assert off.max() < 2e-4 + 0.5 * sigma ** 2 / CAP_RADIUS * 1.1
-        # spray axis anti-parallel to the sphere's normal at the point
+        # spray axis anti-parallel to the sphere's normal at the point within 0.5 degrees; with
+        # smoothing, within 4 sigma of an open pass's ends the axis stops turning and lags the
+        # normal by at most 0.8 k sigma (tool_poses.smooth_pass)
         n_exact = P / np.linalg.norm(P, axis=1, keepdims=True)
         cosang = -np.einsum("ij,ij->i", W[:, :3, 2], n_exact)
-        assert np.degrees(np.arccos(np.clip(cosang, -1, 1))).max() < 0.5
+        err = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
+        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+        near_end = np.zeros(len(P), bool) if p.closed else np.minimum(s, s[-1] - s) < 4 * sigma
+        assert err[~near_end].max(initial=0.0) < 0.5
+        assert err.max() < max(0.5, np.degrees(0.8 * sigma / CAP_RADIUS) * 1.2)
 
 
 def test_smoothing_removes_the_kinks_of_the_tool_path():
@@ -168,7 +192,9 @@ def test_spray_speed_overshoot_and_turns(cap_plan, cap):
     for k, p in enumerate(r.passes):
         assert 1.0 <= p.speed_factor <= r.parameters["max_speed_m_s"] / SPEED + 1e-12
         factor[tr.segment_spray & (tr.pass_id[:-1] == k)] = p.speed_factor
-    assert np.allclose(seg_speed[tr.segment_spray], SPEED * factor[tr.segment_spray] * (R + 0.2) / R, rtol=2e-3)
+    away = _away_from_pass_ends(r)
+    assert away.sum() > 0.5 * tr.segment_spray.sum()
+    assert np.allclose(seg_speed[away], SPEED * factor[away] * (R + 0.2) / R, rtol=2e-3)
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
         P, _ = smooth_pass(p.points, p.normals, r.parameters["path_smoothing_m"], p.closed)  # the tool path's
@@ -228,7 +254,9 @@ def test_raster_planner_on_the_cap(cap):
     assert np.allclose(np.diff(sorted({round(p.level_m, 9) for p in r.passes})), 0.05)
     seg_speed = r.trajectory.segment_lengths_m / np.diff(r.trajectory.time_s)
     R = float(np.linalg.norm(cap.vertices, axis=1).max())  # same speed rule as the hierarchical planner
-    assert np.allclose(seg_speed[r.trajectory.segment_spray], SPEED * (R + 0.2) / R, rtol=2e-3)
+    away = _away_from_pass_ends(r)
+    assert away.sum() > 0.5 * r.trajectory.segment_spray.sum()
+    assert np.allclose(seg_speed[away], SPEED * (R + 0.2) / R, rtol=2e-3)
 
 
 def test_segmentation_of_another_surface_is_refused(cap):
