@@ -249,7 +249,8 @@ def locate_polyline(surface: Surface, start_face: int, points, tol: float = 1e-6
     Each following point must lie on an edge (or at a vertex) of the face the
     walk is in, as the points of ``potpourri3d.GeodesicTracer`` do; the last
     point may lie inside a face.  ``tol`` is relative to the local edge
-    length.
+    length, with a floor of 1e-7 of the surface's bounding-box diagonal (the
+    tracer's round-off on the tiny faces of real exports).
 
     Raises
     ------
@@ -263,6 +264,8 @@ def locate_polyline(surface: Surface, start_face: int, points, tol: float = 1e-6
     VF = surface.vertex_faces
     f = int(start_face)
     kinds, elems, params, pts = [], [], [], []
+    lo_b, hi_b = surface.bounds
+    floor = 1e-7 * float(np.linalg.norm(np.asarray(hi_b) - np.asarray(lo_b)))
 
     def add(kind, el, par, p):
         kinds.append(kind)
@@ -279,7 +282,7 @@ def locate_polyline(surface: Surface, start_face: int, points, tol: float = 1e-6
     while i < n:
         q = P[i]
         tri = V[F[f]]
-        h = max(float(np.linalg.norm(tri[1] - tri[0])), float(np.linalg.norm(tri[2] - tri[1])), 1e-300)
+        h = max(float(np.linalg.norm(tri[1] - tri[0])), float(np.linalg.norm(tri[2] - tri[1])), floor / tol, 1e-300)
         best = None
         for k in range(3):
             a, b = tri[k], tri[(k + 1) % 3]

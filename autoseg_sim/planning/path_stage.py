@@ -155,6 +155,25 @@ class PathDecomposition:
     start_curves: tuple[np.ndarray, ...]
 
 
+def _unpinched(surface: Surface) -> tuple[Surface, np.ndarray]:
+    """``surface`` with its non-manifold vertices split (``repair.make_manifold``: a cell of a real
+    export can touch itself at a vertex, which the geodesic solvers refuse), and ``vmap (n2,)``, the
+    vertex of ``surface`` each new vertex copies (identity when nothing was split).  Faces keep
+    their order."""
+    from ..geometry.repair import make_manifold, non_manifold_vertices
+
+    n = surface.n_vertices
+    if not len(non_manifold_vertices(surface.faces, n)):
+        return surface, np.arange(n)
+    V2, F2, _ = make_manifold(surface.vertices, surface.faces)
+    vmap = np.arange(len(V2))
+    if len(V2) > n:
+        from scipy.spatial import cKDTree
+
+        _, vmap[n:] = cKDTree(surface.vertices).query(V2[n:])
+    return Surface(V2, F2, name=surface.name), vmap
+
+
 def _principal_height(surface: Surface, axis: int = 1) -> np.ndarray:
     """Coordinate along a principal axis of the vertices: ``axis=1`` (second) gives level sets
     running along the longest extent, ``axis=0`` level sets across it."""
@@ -311,7 +330,8 @@ class PathDecomposer:
             h = None if heights is None else np.asarray(heights, dtype=np.float64)[sub.vertex_index]
             if h is None or not np.all(np.isfinite(h)) or np.ptp(h) <= 0:
                 h = _principal_height(sub.surface)
-            finals.extend(self._cell(_Piece(sub.surface, sub.face_index, h, c, 0), K_stage))
+            cell_s, vmap = _unpinched(sub.surface)
+            finals.extend(self._cell(_Piece(cell_s, sub.face_index, h[vmap], c, 0), K_stage))
         return self._assemble(segmentation, src, finals)
 
     # ------------------------------------------------------------- per cell
@@ -406,9 +426,19 @@ class PathDecomposer:
             h = _principal_height(s)
         try:
             sc = start_curve(s, h, K, developable_tol_rad=self.developable_tol_rad)
-        except InputError:
-            h = _principal_height(s)
-            sc = start_curve(s, h, K, developable_tol_rad=self.developable_tol_rad)
+        except (InputError, StageError) as exc:
+            # no usable level set of the height (constant on the piece, or its halving level set
+            # degenerate on a real export's tiny faces): the piece's principal axes instead
+            sc = None
+            for axis in (None, 0):
+                h = _principal_height(s) if axis is None else _principal_height(s, axis=axis)
+                try:
+                    sc = start_curve(s, h, K, developable_tol_rad=self.developable_tol_rad)
+                    break
+                except (InputError, StageError):
+                    continue
+            if sc is None:
+                raise exc
         d = CurveDistanceSolver(s).signed_distance(sc.curve, extend_ends=True)
         if not np.all(np.isfinite(d)):
             raise StageError(STAGE, "fast marching did not reach every vertex of the cell")
@@ -438,6 +468,7 @@ class PathDecomposer:
             "start_curve_length_m": float(sc.length_m),
             "start_curve_level": float(sc.level),
             "curvature_weight": sc.curvature_weight,
+            "start_curve_kind": sc.kind,
             "integral_gaussian_curvature_rad": float(sc.integral_K),
             "spacing_m": self.spacing_m,
             "geodesic_curvature_limit_per_m": self.limit,
@@ -502,8 +533,8 @@ class PathDecomposer:
         for k in np.flatnonzero(np.bincount(comp, minlength=ncomp) > 0):
             sub2 = cs.submesh(comp == k)
             faces = sub2.face_index
-            verts = sub2.vertex_index
-            piece_s = sub2.surface
+            piece_s, vmap = _unpinched(sub2.surface)
+            verts = sub2.vertex_index[vmap]
             if is_mid[k]:
                 ex = PassExtractor(piece_s, self.sample_step_m, min_length_m=self.min_keep_m,
                                    normals=self._normals(piece_s, tf2[faces]),

@@ -200,6 +200,9 @@ class StartCurve:
     direction : (3,) unit tangent of the level set there
     curvature_weight : "gaussian", "abs_gaussian" or "area" (module doc)
     integral_K : integral of K over the cell, radians
+    kind : "geodesic"; or "level_set" when the geodesic could not be followed across the mesh (the
+        tracer left the faces it was walking on, as on the tiny or folded faces of real exports) and
+        the halving level set itself is the start curve
     """
 
     curve: SurfaceCurve
@@ -208,6 +211,7 @@ class StartCurve:
     direction: np.ndarray
     curvature_weight: str
     integral_K: float
+    kind: str = "geodesic"
 
     @property
     def length_m(self) -> float:
@@ -284,10 +288,20 @@ def start_curve(surface: Surface, height, face_K, *, tracer=None, extractor: Iso
     tr = tracer if tracer is not None else pp3d.GeodesicTracer(np.ascontiguousarray(surface.vertices),
                                                                  np.ascontiguousarray(surface.faces))
     length = 4.0 * max(surface.diagonal, 1e-9)
-    fwd = _trace(surface, tr, f, bary, d, length)
-    bwd = _trace(surface, tr, f, bary, -d, length)
-    curve = concatenate_curves([bwd.reversed(), fwd])
+    how = "geodesic"
+    try:
+        fwd = _trace(surface, tr, f, bary, d, length)
+        bwd = _trace(surface, tr, f, bary, -d, length)
+        curve = concatenate_curves([bwd.reversed(), fwd])
+    except StageError as exc:
+        # the geodesic could not be located on the mesh: the halving level set (already on the
+        # mesh, along the pass direction) is the start curve instead
+        try:
+            curve = locate_polyline(surface, int(faces[0]), P)
+        except StageError:
+            raise exc from None
+        how = "level_set"
     if len(curve) < 2:
         raise StageError("path", "the start curve geodesic has no length")
     return StartCurve(curve=curve, level=float(L), origin=origin, direction=d, curvature_weight=kind,
-                      integral_K=float((K * surface.face_areas).sum()))
+                      integral_K=float((K * surface.face_areas).sum()), kind=how)

@@ -179,3 +179,36 @@ def test_dedupe_and_radius_components():
     pts = np.array([[0.0, 0, 0], [0.03, 0, 0], [0.06, 0, 0], [0.5, 0, 0]])
     comp = _radius_components(cKDTree(pts), 0.035)
     assert comp[0] == comp[1] == comp[2] != comp[3]
+
+
+def test_pinched_cells_are_split_before_the_geodesic_solvers():
+    # two squares touching at one corner: the geodesic solvers refuse a vertex on two boundary
+    # loops, so the path stage splits it first; the copy maps back to the shared vertex
+    from autoseg_sim.geometry.surface import Surface
+    from autoseg_sim.planning.path_stage import _unpinched
+
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 1, 0], [2, 2, 0], [1, 2, 0]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [2, 4, 5], [2, 5, 6]])
+    s2, vmap = _unpinched(Surface(V, F))
+    assert s2.n_vertices == 8 and s2.n_faces == 4
+    assert np.array_equal(s2.vertices[vmap], s2.vertices) and vmap[7] == 2
+    plain = Surface(*__import__("autoseg_sim.geometry.primitives", fromlist=["plane"]).plane(1.0, 1.0, 0.25))
+    same, ident = _unpinched(plain)
+    assert same is plain and np.array_equal(ident, np.arange(plain.n_vertices))
+
+
+@pytest.mark.slow
+def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
+    # the messy real export (tiny faces, cells touching themselves at vertices): every cell gets a
+    # start curve and passes, and the film band covers almost all of it
+    from autoseg_sim.job import load_job
+    from autoseg_sim.planning.plan import PlanConfig, plan
+    from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
+
+    job = load_job(str(shared_meshes / "torcs_car8-trb1_parts.obj"))
+    seg = segment(job.surface, SegmentConfig.from_tables(job.tables))
+    r = plan(job.surface, seg, PlanConfig.from_mapping(job.table("plan")))
+    assert len(r.passes) > 100
+    area = np.array([c["area_m2"] for c in r.cells])
+    cov = np.array([c["band_coverage"] for c in r.cells])
+    assert (area * cov).sum() / area.sum() > 0.9

@@ -75,3 +75,25 @@ def test_constant_height_is_refused():
     s = Surface(*plane(1.0, 1.0, 0.25))
     with pytest.raises(InputError):
         start_curve(s, np.zeros(s.n_vertices), np.zeros(s.n_faces))
+
+
+def test_level_set_start_curve_when_the_geodesic_cannot_be_located(monkeypatch):
+    # when the traced geodesic cannot be followed across the mesh (the tracer's points leave the
+    # faces of the walk, as on the tiny faces of real exports), the halving level set is the start
+    # curve, and says so
+    import autoseg_sim.planning.start_curve as sc_mod
+    from autoseg_sim.errors import StageError
+
+    s = Surface(*hemisphere(0.5, 0.03))
+    h = s.vertices[:, 0]
+    ok = start_curve(s, h, face_gaussian_curvature(s))
+    assert ok.kind == "geodesic"
+
+    def lost(*args, **kwargs):
+        raise StageError("path", "geodesic trace point 3 is not on face 7 (off by 0.04 m)")
+
+    monkeypatch.setattr(sc_mod, "_trace", lost)
+    sc = start_curve(s, h, face_gaussian_curvature(s))
+    assert sc.kind == "level_set" and sc.level == pytest.approx(ok.level)
+    assert np.abs(sc.curve.points[:, 0] - sc.level).max() < 1e-9  # on the level set of h
+    assert sc.length_m > 0.9 * np.pi * 0.5  # the whole half great circle (x = 0), not a piece
