@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import resource
@@ -46,30 +45,14 @@ TARGET_S = 300.0
 TARGET_MIN_FACES = 1_000_000
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad arguments: one line on stderr, exit code 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive length in metres, got {text}")
-    return v
+from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="bench_pipeline.py", description=__doc__.split("\n\n")[0],
-                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
+    ap = parser_from_doc("bench_pipeline.py", __doc__)
     ap.add_argument("--out", default=str(REPO / "bench_out" / "pipeline.json"), metavar="FILE",
                     help="JSON output path (default bench_out/pipeline.json)")
-    ap.add_argument("--resolutions", type=_positive, nargs="+", default=[0.024, 0.012, 0.005], metavar="R",
+    ap.add_argument("--resolutions", type=positive_length, nargs="+", default=[0.024, 0.012, 0.005], metavar="R",
                     help="target edge lengths in metres (default 0.024 0.012 0.005: about 50k, 200k, 1.15M faces)")
     ap.add_argument("--no-robot", action="store_true", help="score the ideal planned trajectory, no robots")
     ap.add_argument("--scene", default="focus", help="built-in scene (default focus)")

@@ -51,30 +51,14 @@ PLANNERS = ("hierarchical", "raster")
 SHARED_MESHES = Path(os.environ.get("AUTOSEG_SHARED_MESHES", REPO.parent / "shared" / "data" / "meshes"))
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad arguments: one line on stderr, exit code 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive length in metres, got {text}")
-    return v
+from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="compare_planners.py", description=__doc__.split("\n\n")[0],
-                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
+    ap = parser_from_doc("compare_planners.py", __doc__)
     ap.add_argument("--out", default=str(REPO / "docs" / "comparison.md"), metavar="FILE",
                     help="markdown file to write (default docs/comparison.md)")
-    ap.add_argument("--resolution", type=_positive, default=None, metavar="R",
+    ap.add_argument("--resolution", type=positive_length, default=None, metavar="R",
                     help="target edge length in metres for the built-in scenes (default: each scene file's); "
                          "the shared meshes are used as loaded")
     ap.add_argument("--no-robot", action="store_true", help="score the ideal planned trajectories, no robots")

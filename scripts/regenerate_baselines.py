@@ -39,17 +39,11 @@ for p in (REPO, REPO / "tests" / "regression"):
 import regression_cases as rc  # noqa: E402
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad arguments: one line on stderr, exit code 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
+from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="regenerate_baselines.py", description=__doc__.split("\n\n")[0],
-                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
+    ap = parser_from_doc("regenerate_baselines.py", __doc__)
     ap.add_argument("--scenes", nargs="+", default=None, metavar="NAME",
                     help=f"only these cases (default: all: {', '.join(sorted(rc.CASES))})")
     ap.add_argument("--dry-run", action="store_true", help="run and compare, but write nothing")

@@ -21,7 +21,6 @@ import argparse
 import contextlib
 import io
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -31,30 +30,14 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 
-class _Parser(argparse.ArgumentParser):
-    """Bad arguments: one line on stderr, exit code 2."""
-
-    def error(self, message: str):  # noqa: D102
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive length in metres, got {text}")
-    return v
+from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="run_paper_scenes.py", description=__doc__.split("\n\n")[0],
-                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                 epilog="\n\n".join(__doc__.split("\n\n")[1:]))
+    ap = parser_from_doc("run_paper_scenes.py", __doc__)
     ap.add_argument("--out", default=str(REPO / "out" / "paper_scenes"), metavar="DIR",
                     help="output folder; each scene goes to DIR/<scene> (default out/paper_scenes)")
-    ap.add_argument("--resolution", type=_positive, default=None, metavar="R",
+    ap.add_argument("--resolution", type=positive_length, default=None, metavar="R",
                     help="target edge length in metres for every scene (default: each scene file's)")
     ap.add_argument("--no-robot", action="store_true", help="score the ideal planned trajectory, no robots")
     ap.add_argument("--planner", choices=("hierarchical", "raster"), default=None,
