@@ -553,7 +553,7 @@ def _split_fans(F: np.ndarray, n: int, h1: np.ndarray, h2: np.ndarray) -> tuple[
     return new_index[lab].reshape(m, 3), fan_vertex[extra_fans], n_split
 
 
-def make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+def make_manifold(V: np.ndarray, F: np.ndarray, return_origin: bool = False):
     """Split non-manifold edges and vertices (see the module docstring, step 3).
 
     Parameters
@@ -565,7 +565,8 @@ def make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     -------
     V2 (n2, 3) (old vertices first, copies appended), F2 (m, 3) and a dict with
     ``non_manifold_edges`` (edges that had more than two faces), ``vertices_split``
-    (input vertices that now have several copies) and ``vertices_added`` (n2 - n).
+    (input vertices that now have several copies) and ``vertices_added`` (n2 - n); with
+    ``return_origin`` also ``origin (n2,)``, the input vertex each output vertex copies.
 
     Example
     -------
@@ -574,12 +575,13 @@ def make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray,
     >>> len(V2), info["vertices_split"], info["vertices_added"]
     (6, 1, 1)
     """
-    V2, F2, info, _ = _make_manifold(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64))
-    return V2, F2, info
+    V2, F2, info, _, origin = _make_manifold(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64))
+    return (V2, F2, info, origin) if return_origin else (V2, F2, info)
 
 
-def _make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict, _Edges]:
-    """``make_manifold`` that also returns the edge table of the result (faces keep their order)."""
+def _make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict, _Edges, np.ndarray]:
+    """``make_manifold`` that also returns the edge table of the result and the origin of each
+    vertex (faces keep their order)."""
     n0 = len(V)
     origin = np.arange(n0)
     E = _Edges(F, n0)
@@ -631,7 +633,7 @@ def _make_manifold(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray
             "vertices_added": len(origin) - n0}
     if E_of is not F2:
         E = _Edges(F2, len(origin))
-    return V[origin], F2, info, E
+    return V[origin], F2, info, E, origin
 
 
 def non_manifold_vertices(F: np.ndarray, n_vertices: int | None = None) -> np.ndarray:
@@ -872,7 +874,7 @@ def repair_mesh(V, F, config: RepairConfig | None = None, name: str = "") -> tup
     V, F, n_unref = _compact(V, F)
 
     # 3. manifold edges and vertices
-    V, F, info, E = _make_manifold(V, F)
+    V, F, info, E, _ = _make_manifold(V, F)
 
     # 4. consistent orientation per component
     F, oinfo = _orient(V, F, E, area)

@@ -165,13 +165,8 @@ def _unpinched(surface: Surface) -> tuple[Surface, np.ndarray]:
     n = surface.n_vertices
     if not len(non_manifold_vertices(surface.faces, n)):
         return surface, np.arange(n)
-    V2, F2, _ = make_manifold(surface.vertices, surface.faces)
-    vmap = np.arange(len(V2))
-    if len(V2) > n:
-        from scipy.spatial import cKDTree
-
-        _, vmap[n:] = cKDTree(surface.vertices).query(V2[n:])
-    return Surface(V2, F2, name=surface.name), vmap
+    V2, F2, _, origin = make_manifold(surface.vertices, surface.faces, return_origin=True)
+    return Surface(V2, F2, name=surface.name), origin
 
 
 def _principal_height(surface: Surface, axis: int = 1) -> np.ndarray:
@@ -358,15 +353,21 @@ class PathDecomposer:
             todo.extend(rest)
         return out
 
-    def _other_direction(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
-        """``(finals, rest)`` of the piece planned along one of its principal axes, for a piece whose
-        own height gives no usable split; None when neither axis makes progress."""
+    def _along_axes(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
+        """``(axis, finals, rest)`` of the piece planned along each of its principal axes in turn
+        (axes whose planning fails are skipped)."""
         for axis in (0, 1):
             q = _Piece(p.surface, p.topo_face, _principal_height(p.surface, axis), p.topo_cell, p.generation)
             try:
                 out_q, rest_q = self._piece(q, K_stage, allow_split=allow_split)
             except (StageError, InputError):
                 continue
+            yield axis, out_q, rest_q
+
+    def _other_direction(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
+        """``(finals, rest)`` of the piece planned along one of its principal axes, for a piece whose
+        own height gives no usable split; None when neither axis makes progress."""
+        for axis, out_q, rest_q in self._along_axes(p, K_stage, allow_split):
             stuck = not out_q and len(rest_q) == 1 and \
                 abs(rest_q[0].surface.area - p.surface.area) <= 1e-9 * p.surface.area
             if not stuck:
@@ -378,12 +379,7 @@ class PathDecomposer:
     def _retry_directions(self, p: _Piece, K_stage: np.ndarray, best: _Final, allow_split: bool) -> _Final:
         """A piece its height's level sets cover badly (a narrow strip crossed by short passes):
         try passes along each principal axis of the piece instead and keep the best covered."""
-        for axis in (0, 1):
-            q = _Piece(p.surface, p.topo_face, _principal_height(p.surface, axis), p.topo_cell, p.generation)
-            try:
-                out_q, rest_q = self._piece(q, K_stage, allow_split=allow_split)
-            except (StageError, InputError):
-                continue
+        for axis, out_q, rest_q in self._along_axes(p, K_stage, allow_split):
             if rest_q or len(out_q) != 1:
                 continue
             cand = out_q[0]
@@ -430,8 +426,8 @@ class PathDecomposer:
             # no usable level set of the height (constant on the piece, or its halving level set
             # degenerate on a real export's tiny faces): the piece's principal axes instead
             sc = None
-            for axis in (None, 0):
-                h = _principal_height(s) if axis is None else _principal_height(s, axis=axis)
+            for axis in (1, 0):
+                h = _principal_height(s, axis)
                 try:
                     sc = start_curve(s, h, K, developable_tol_rad=self.developable_tol_rad)
                     break

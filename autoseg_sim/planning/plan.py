@@ -51,13 +51,12 @@ autoseg_sim.errors.InputError: config [plan] spacing_m = -1.0: must be > 0.0
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import from_mapping, to_mapping
+from ..config import from_mapping, to_mapping, validate_fields
 from ..errors import InputError
 from ..geometry.surface import Surface
 from ..segmentation.result import Segmentation
@@ -131,26 +130,12 @@ class PlanConfig:
         """Check every field against its metadata (also when built directly, not via ``from_mapping``)."""
         for f in fields(self):
             v = getattr(self, f.name)
-            md = f.metadata
-            where = f"config [plan] {f.name} = {v!r}"
-            if v is None:
-                continue
-            if "choices" in md:
-                if v not in md["choices"]:
-                    raise InputError(f"{where}: must be one of {', '.join(md['choices'])}")
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"{where}: must be a number")
-            if not math.isfinite(v):
-                raise InputError(f"{where}: must be finite")
-            if f.name == "max_cells_per_cell" and not float(v).is_integer():
-                raise InputError(f"{where}: must be an integer")
-            if "min" in md and v < md["min"]:
-                raise InputError(f"{where}: must be >= {md['min']}")
-            if "max" in md and v > md["max"]:
-                raise InputError(f"{where}: must be <= {md['max']}")
-            if "gt" in md and not v > md["gt"]:
-                raise InputError(f"{where}: must be > {md['gt']}")
+            numeric = isinstance(v, (int, float)) and not isinstance(v, bool)
+            if v is not None and "choices" not in f.metadata and not numeric:
+                raise InputError(f"config [plan] {f.name} = {v!r}: must be a number")
+        validate_fields(self, "plan")
+        if not float(self.max_cells_per_cell).is_integer():
+            raise InputError(f"config [plan] max_cells_per_cell = {self.max_cells_per_cell!r}: must be an integer")
 
     @classmethod
     def from_mapping(cls, table: Mapping[str, Any] | None) -> "PlanConfig":

@@ -180,8 +180,12 @@ def test_smoothing_removes_the_kinks_of_the_tool_path():
     assert smooth.max() < raw.max()
 
 
-def test_spray_speed_overshoot_and_turns(cap_plan, cap):
-    r = cap_plan
+@pytest.mark.parametrize("smoothing_m", [None, 0.0])
+def test_spray_speed_overshoot_and_turns(cap_plan, cap, smoothing_m):
+    # unsmoothed, the bell-speed check below covers every sprayed segment (_away_from_pass_ends)
+    r = cap_plan if smoothing_m is None else _cap_plan(cap, smoothing_m)
+    if smoothing_m == 0.0:
+        assert np.array_equal(_away_from_pass_ends(r), r.trajectory.segment_spray)
     tr = r.trajectory
     seg_speed = tr.segment_lengths_m / np.diff(tr.time_s)
     # the centre of the spray pattern (the pass point on the surface) moves at SPEED: the bell,
@@ -245,8 +249,10 @@ def test_plan_json_lists_parameters_cells_and_passes(cap_plan):
 
 
 # ------------------------------------------------------------------ raster and errors
-def test_raster_planner_on_the_cap(cap):
-    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED, standoff_m=0.2))
+@pytest.mark.parametrize("smoothing_m", [0.02, 0.0])
+def test_raster_planner_on_the_cap(cap, smoothing_m):
+    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED, standoff_m=0.2,
+                                   path_smoothing_m=smoothing_m))
     assert r.segmentation is None and r.planner == "raster"
     a = np.array(r.parameters["raster_axis"])
     for p in r.passes:
