@@ -21,7 +21,7 @@ average before and after each run (the machine is shared).
 Exit codes: 0 written (a failed run is recorded with its error), 2 bad arguments.
 
 Usage: scripts/bench_pipeline.py [--out bench_out/pipeline.json] [--resolutions 0.024 0.012 0.005]
-                                 [--no-robot] [--scene focus] [--keep DIR]
+                                 [--no-robot] [--scene focus] [--config FILE] [--keep DIR]
 """
 from __future__ import annotations
 
@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="target edge lengths in metres (default 0.024 0.012 0.005: about 50k, 200k, 1.15M faces)")
     ap.add_argument("--no-robot", action="store_true", help="score the ideal planned trajectory, no robots")
     ap.add_argument("--scene", default="focus", help="built-in scene (default focus)")
+    ap.add_argument("--config", default=None, metavar="FILE",
+                    help="TOML file of stage tables overriding the scene's, as `autoseg-sim run --config` "
+                         "(e.g. [topological] coarsen_cuts = true)")
     ap.add_argument("--keep", default=None, metavar="DIR",
                     help="write each run's outputs to DIR/r<R> and keep them (default: temporary, removed)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)       # internal: run one resolution
@@ -100,7 +103,7 @@ def child(args) -> int:
     peaks: dict[str, float] = {}
     t_all = time.perf_counter()
     t0 = time.perf_counter()
-    job = load_job(args.scene, resolution=res)
+    job = load_job(args.scene, resolution=res, config_path=args.config)
     stages["scene"] = time.perf_counter() - t0
     peaks["scene"] = _rss_mb()
     out.update(faces=job.surface.n_faces, vertices=job.surface.n_vertices)
@@ -150,6 +153,13 @@ def main(argv=None) -> int:
         print(f"bench_pipeline.py: error: unknown scene {args.scene!r} (built-in: {', '.join(names)})",
               file=sys.stderr)
         return 2
+    if args.config is not None:
+        try:
+            from autoseg_sim.config import read_toml
+            read_toml(args.config)
+        except InputError as exc:
+            print(f"bench_pipeline.py: error: {exc}", file=sys.stderr)
+            return 2
     if Path(args.out).is_dir():
         print(f"bench_pipeline.py: error: --out {args.out} is a folder, give a file", file=sys.stderr)
         return 2
@@ -157,7 +167,7 @@ def main(argv=None) -> int:
         print(f"bench_pipeline.py: error: --keep {args.keep} exists and is not a folder", file=sys.stderr)
         return 2
     report = {
-        "scene": args.scene, "robots": not args.no_robot, "target_s": TARGET_S,
+        "scene": args.scene, "robots": not args.no_robot, "target_s": TARGET_S, "config": args.config,
         "target": f"the >= {TARGET_MIN_FACES} face run without robots under {TARGET_S:.0f} s",
         "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
                     "cpus": os.cpu_count()},
@@ -173,7 +183,8 @@ def main(argv=None) -> int:
                         f.unlink()
             child_out = Path(tmp) / f"child_{res:g}.json"
             cmd = [sys.executable, str(Path(__file__).resolve()), "--child", repr(res), "--child-out", str(child_out),
-                   "--run-dir", str(run_dir), "--scene", args.scene] + (["--no-robot"] if args.no_robot else [])
+                   "--run-dir", str(run_dir), "--scene", args.scene] + (["--no-robot"] if args.no_robot else []) \
+                + (["--config", str(Path(args.config).resolve())] if args.config else [])
             print(f"{args.scene} at {res:g} m ...", file=sys.stderr, flush=True)
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

@@ -13,7 +13,10 @@ vertex that the bell can reach: only the vertices of the clusters that
 positive rate are tested for occlusion (segment bell -> vertex against the
 whole surface, Open3D).  Steps are processed in vectorised batches.
 ``dense=True`` evaluates the same model on every vertex at every step
-(plain numpy, for checking and benchmarking); both give the same film.
+(plain numpy, for checking and benchmarking); both give the same film.  The
+culled path computes the per-pair terms and builds the occlusion rays in
+compiled loops (``spray_model.pair_rate_terms``, ``RayCaster.pairs_blocked``),
+the dense one with ``film_rate_m_s`` on gathered arrays.
 
 Transfer efficiency is measured separately from the film: at every step,
 rays leave the bell through points of the reference plane spread according
@@ -45,13 +48,14 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 
 from ..errors import InputError
 from ..geometry.surface import Surface
 from ..trajectory import Trajectory
 from .raycast import RayCaster
-from .spray_model import ConeIndex, film_rate_m_s
+from .spray_model import ConeIndex, film_rate_m_s, pair_rate_terms
 from .spray_profiles import SprayConfig
 
 
@@ -246,6 +250,13 @@ def _face_mask(surface: Surface, face_mask) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ solver
+@numba.njit(cache=True)
+def _scatter_add(out, index, weight):
+    """``out[index[k]] += weight[k]`` for every k, in order (in place)."""
+    for k in range(len(index)):
+        out[index[k]] += weight[k]
+
+
 class DepositionSolver:
     """Film build of one spray configuration on one surface (set-up reused across trajectories).
 
@@ -292,7 +303,25 @@ class DepositionSolver:
 
     # ------------------------------------------------------------- film
     def _accumulate(self, ex: Exposures, si: np.ndarray, vi: np.ndarray, out: np.ndarray) -> tuple[int, int]:
-        """Add the film of pairs (step si of ``ex``, vertex vi) into ``out`` (metres)."""
+        """Add the film of pairs (step si of ``ex``, vertex vi) into ``out`` (metres); compiled pair terms,
+        rays built from indices, in-place scatter."""
+        k, r, g = pair_rate_terms(ex.bell_positions, ex.spray_axes, self.V, self.N, si, vi, self.spray.standoff_m)
+        rate = self.profile.rate_m_s(r) * g
+        pos = rate > 0
+        k, rate = k[pos], rate[pos]
+        s, v = si[k], vi[k]
+        rays = 0
+        if self.occlusion and len(k):
+            blocked = self.caster.pairs_blocked(ex.bell_positions, self.V, s, v, self.occlusion_gap_m)
+            rays = len(k)
+            clear = ~blocked
+            s, v, rate = s[clear], v[clear], rate[clear]
+        _scatter_add(out, v, rate * ex.dt_s[s])
+        return len(si), rays
+
+    def _accumulate_numpy(self, ex: Exposures, si: np.ndarray, vi: np.ndarray, out: np.ndarray) -> tuple[int, int]:
+        """The same as ``_accumulate`` in plain numpy (``film_rate_m_s`` on gathered arrays): the dense
+        reference."""
         c = ex.bell_positions[si]
         rate = film_rate_m_s(c, ex.spray_axes[si], self.V[vi], self.N[vi], self.profile, self.spray.standoff_m)
         pos = np.flatnonzero(rate > 0)
@@ -318,7 +347,7 @@ class DepositionSolver:
                 b = min(a + per, len(ex))
                 si = np.repeat(np.arange(a, b, dtype=np.int64), n)
                 vi = np.tile(allv, b - a)
-                s, r = self._accumulate(ex, si, vi, out)
+                s, r = self._accumulate_numpy(ex, si, vi, out)
                 samples += s
                 rays += r
             return out, samples, rays

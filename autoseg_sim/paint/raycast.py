@@ -17,6 +17,9 @@ Example
 """
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from ..geometry.surface import Surface
@@ -68,6 +71,24 @@ class RayCaster:
         self.rays_cast += len(starts)
         return out.numpy().astype(bool)
 
+    def pairs_blocked(self, start_table: np.ndarray, end_table: np.ndarray, start_index: np.ndarray,
+                      end_index: np.ndarray, end_gap_m: float = 1e-4) -> np.ndarray:
+        """``segment_blocked(start_table[start_index], end_table[end_index], end_gap_m)`` without
+        gathering the (k, 3) arrays first (the rays are built by a compiled loop).
+
+        start_table (s, 3), end_table (n, 3) float metres; start_index, end_index (k,) int64
+        """
+        si = np.ascontiguousarray(start_index, dtype=np.int64)
+        vi = np.ascontiguousarray(end_index, dtype=np.int64)
+        if len(si) == 0:
+            return np.zeros(0, dtype=bool)
+        rays = _segment_rays(np.ascontiguousarray(start_table, dtype=np.float64),
+                             np.ascontiguousarray(end_table, dtype=np.float64), si, vi,
+                             np.asarray(self.origin, dtype=np.float64), float(end_gap_m))
+        out = self._scene.test_occlusions(self._o3c.Tensor(rays), tnear=0.0, tfar=1.0)
+        self.rays_cast += len(si)
+        return out.numpy().astype(bool)
+
     def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First hit along each ray: (t (k,) in units of ``|direction|``, inf on a miss; face (k,) int64, -1 on a miss)."""
         origins = np.asarray(origins, dtype=np.float64)
@@ -80,3 +101,27 @@ class RayCaster:
         miss = ~np.isfinite(t)
         face[miss] = -1
         return t, face
+
+
+@numba.njit(cache=True)
+def _segment_rays(S, E, si, vi, origin, gap):
+    """(k, 6) float32 rays (origin relative start, direction) of the segments S[si] -> E[vi],
+    each shortened by ``gap`` metres at its end (as ``RayCaster.segment_blocked``)."""
+    k = len(si)
+    rays = np.empty((k, 6), np.float32)
+    for j in range(k):
+        s = si[j]
+        v = vi[j]
+        dx = E[v, 0] - S[s, 0]
+        dy = E[v, 1] - S[s, 1]
+        dz = E[v, 2] - S[s, 2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        keep = (length - gap) / max(length, 1e-300)
+        keep = min(max(keep, 0.0), 1.0)
+        rays[j, 0] = S[s, 0] - origin[0]
+        rays[j, 1] = S[s, 1] - origin[1]
+        rays[j, 2] = S[s, 2] - origin[2]
+        rays[j, 3] = dx * keep
+        rays[j, 4] = dy * keep
+        rays[j, 5] = dz * keep
+    return rays

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..errors import InputError
@@ -89,6 +90,75 @@ def film_rate_m_s(bell_positions, spray_axes, points, normals, profile: SprayPro
     r = standoff_m * np.sqrt(np.einsum("ij,ij->i", perp, perp)) / uam
     out[m] = profile.rate_m_s(r) * (standoff_m * standoff_m) * (-un[m]) / (uam * uam * uam)
     return out
+
+
+def pair_rate_terms(bell_positions, spray_axes, points, normals, step, point, standoff_m: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The geometric part of ``film_rate_m_s`` for (bell pose, surface point) pairs, compiled.
+
+    For pair ``k`` (pose ``step[k]``, point ``point[k]``) in front of the bell
+    (``u . a > 0``) and facing it (``u . n < 0``): its plane radius
+    ``r = s0 |u - (u . a) a| / (u . a)`` and factor ``g = s0^2 (-u . n) / (u . a)^3``,
+    so that the rate is ``profile.rate_m_s(r) * g``.  The other pairs get nothing.
+
+    Parameters
+    ----------
+    bell_positions, spray_axes : (s, 3) float, metres and unit axes
+    points, normals : (n, 3) float, metres and unit normals
+    step, point : (k,) int64 pair indices into them
+    standoff_m : reference-plane distance, metres
+
+    Returns
+    -------
+    (kept pair indices (j,) int64, r (j,) metres, g (j,))
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> k, r, g = pair_rate_terms(np.array([[0, 0, 0.2]]), np.array([[0, 0, -1.0]]),
+    ...                           np.array([[0.1, 0, 0.0], [0, 0, 0.5]]), np.array([[0, 0, 1.0]] * 2),
+    ...                           np.array([0, 0]), np.array([0, 1]), 0.2)
+    >>> k.tolist(), np.round(r, 12).tolist(), np.round(g, 12).tolist()
+    ([0], [0.1], [1.0])
+    """
+    C = np.ascontiguousarray(bell_positions, dtype=np.float64)
+    A = np.ascontiguousarray(spray_axes, dtype=np.float64)
+    X = np.ascontiguousarray(points, dtype=np.float64)
+    N = np.ascontiguousarray(normals, dtype=np.float64)
+    si = np.ascontiguousarray(step, dtype=np.int64)
+    vi = np.ascontiguousarray(point, dtype=np.int64)
+    if len(si) != len(vi):
+        raise InputError("need one point per pose index")
+    return _pair_rate_terms(C, A, X, N, si, vi, float(standoff_m))
+
+
+@numba.njit(cache=True)
+def _pair_rate_terms(C, A, X, N, si, vi, s0):
+    m = len(si)
+    keep = np.empty(m, np.int64)
+    r = np.empty(m)
+    g = np.empty(m)
+    j = 0
+    for k in range(m):
+        s = si[k]
+        v = vi[k]
+        ux = X[v, 0] - C[s, 0]
+        uy = X[v, 1] - C[s, 1]
+        uz = X[v, 2] - C[s, 2]
+        ax = A[s, 0]
+        ay = A[s, 1]
+        az = A[s, 2]
+        ua = ux * ax + uy * ay + uz * az
+        un = ux * N[v, 0] + uy * N[v, 1] + uz * N[v, 2]
+        if ua > 0.0 and un < 0.0:
+            px = ux - ua * ax
+            py = uy - ua * ay
+            pz = uz - ua * az
+            keep[j] = k
+            r[j] = s0 * math.sqrt(px * px + py * py + pz * pz) / ua
+            g[j] = s0 * s0 * (-un) / (ua * ua * ua)
+            j += 1
+    return keep[:j], r[:j], g[:j]
 
 
 def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -36,8 +36,10 @@ True
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -114,9 +116,9 @@ def _polyline_distance(X: np.ndarray, P: np.ndarray, chunk: int = 256) -> np.nda
     return out
 
 
-def refine_distance(vertices, faces, distance, fixed, *, max_iterations: int = 500, tol: float = 1e-9,
+def refine_distance(vertices, faces, distance, fixed, *, max_updates_per_vertex: int = 500, tol: float = 1e-9,
                     ) -> tuple[np.ndarray, int]:
-    """Lower a distance field to the fixed point of the planar-front eikonal update (Jacobi).
+    """Lower a distance field to the fixed point of the planar-front eikonal update.
 
     Each vertex takes the smallest value any incident triangle gives it from
     its two other vertices: the planar front through them (``d(x) = n.x + k``,
@@ -128,19 +130,42 @@ def refine_distance(vertices, faces, distance, fixed, *, max_iterations: int = 5
     updates is exact for a linear field on a flat mesh.  Values never
     increase; ``fixed`` vertices (sources) keep theirs.
 
+    The fixed point is reached by label correction in order of distance (a
+    heap, compiled with numba): every vertex is settled once in increasing
+    order of its value and re-evaluates its neighbours; a neighbour lowered
+    by more than ``tol`` (relative to the largest finite value) is queued
+    again.  When the start field is already close (fast marching), almost
+    every vertex is settled once, so the cost is O(n log n).
+
     Parameters
     ----------
     vertices (n, 3), faces (m, 3), distance (n,) an upper bound (e.g. fast marching), metres;
-    fixed (n,) bool.
+    fixed (n,) bool; max_updates_per_vertex : a guard: at most this many heap pops per vertex
+    on average (never reached in practice; the field is then returned as it is).
 
     Returns
     -------
-    (refined distance (n,), iterations used)
+    (refined distance (n,), heap pops used)
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> from autoseg_sim.geometry.primitives import plane
+    >>> V, F = plane(1.0, 1.0, edge_length=0.05)
+    >>> fixed = np.isclose(V[:, 0], V[:, 0].min())           # the edge x = min
+    >>> rough = 1.2 * (V[:, 0] - V[:, 0].min())               # an over-estimate
+    >>> d, _ = refine_distance(V, F, rough, fixed)
+    >>> bool(np.allclose(d, V[:, 0] - V[:, 0].min(), atol=1e-9))
+    True
     """
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
     d = np.array(distance, dtype=np.float64, copy=True)
     fixed = np.asarray(fixed, dtype=bool)
+    n = len(d)
+    if V.shape != (n, 3) or fixed.shape != (n,):
+        raise InputError("refine_distance needs vertices (n, 3), distance (n,) and fixed (n,)")
+    d[np.isnan(d)] = np.inf
     # per (face, corner): c the updated vertex, a and b the others
     c = F.reshape(-1)
     a = np.roll(F, -1, axis=1).reshape(-1)
@@ -149,8 +174,6 @@ def refine_distance(vertices, faces, distance, fixed, *, max_iterations: int = 5
     c, a, b = c[keep], a[keep], b[keep]
     if len(c) == 0:
         return d, 0
-    order = np.argsort(c, kind="stable")  # corners grouped by the vertex they update
-    c, a, b = c[order], a[order], b[order]
     A, B, C = V[a], V[b], V[c]
     e = B - A
     L = np.linalg.norm(e, axis=1)
@@ -161,49 +184,133 @@ def refine_distance(vertices, faces, distance, fixed, *, max_iterations: int = 5
     lac = np.linalg.norm(w, axis=1)
     lbc = np.linalg.norm(C - B, axis=1)
     good = (L > 0) & (cy > 1e-12 * np.maximum(L, 1e-300))
-    scale = float(np.nanmax(np.where(np.isfinite(d), np.abs(d), 0.0))) if np.isfinite(d).any() else 1.0
-    it = 0
-    old_err = np.seterr(invalid="ignore", divide="ignore")
-    try:
-        d, it = _jacobi(d, a, b, c, L, cx, cy, lac, lbc, good, max_iterations, tol * max(scale, 1e-300))
-    finally:
-        np.seterr(**old_err)
-    return d, it
+    finite = np.isfinite(d)
+    scale = float(np.abs(d[finite]).max()) if finite.any() else 1.0
+    pops = _settle(d, a, b, c, L, cx, cy, lac, lbc, good, float(tol) * max(scale, 1e-300),
+                   int(max_updates_per_vertex) * max(n, 1))
+    return d, int(pops)
 
 
-def _jacobi(d, a, b, c, L, cx, cy, lac, lbc, good, max_iterations, tol):
-    """Jacobi sweeps over the corners (grouped by ``c``) whose other two vertices changed last time."""
-    starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]])
-    verts = c[starts]
+def _corner_update(d, a, b, L, cx, cy, lac, lbc, good):
+    """Value one corner's triangle gives its vertex from the other two (planar front or one edge)."""
+    da = d[a]
+    db = d[b]
+    edge = min(da + lac, db + lbc)
+    if good and abs(db - da) <= L:
+        nx = (db - da) / L
+        nx = min(max(nx, -1.0), 1.0)
+        ny = math.sqrt(max(1.0 - nx * nx, 0.0))
+        if ny > 1e-12:
+            xs = cx - cy * nx / ny
+            plane = da + nx * cx + ny * cy
+            if 0.0 <= xs <= L and math.isfinite(plane):
+                return min(plane, edge)
+    return edge
+
+
+def _settle(d, a, b, c, L, cx, cy, lac, lbc, good, tol, max_pops):
+    """Label correction in distance order (binary heap with lazy deletion); returns heap pops.
+
+    When a vertex is popped, the corners it is an ``a`` or ``b`` of are re-evaluated: each
+    corner is thus evaluated after the last change of both of its inputs.
+    """
     n = len(d)
-    active = np.ones(len(c), dtype=bool)
-    it = 0
-    for it in range(1, max_iterations + 1):
-        idx = np.flatnonzero(active)
-        if len(idx) == 0:
+    m = len(c)
+    # corners by input vertex (CSR)
+    ptr = np.zeros(n + 1, np.int64)
+    for k in range(m):
+        ptr[a[k] + 1] += 1
+        ptr[b[k] + 1] += 1
+    for v in range(n):
+        ptr[v + 1] += ptr[v]
+    fill = ptr[:-1].copy()
+    corners = np.empty(2 * m, np.int64)
+    for k in range(m):
+        corners[fill[a[k]]] = k
+        fill[a[k]] += 1
+        corners[fill[b[k]]] = k
+        fill[b[k]] += 1
+    cap = 2 * n + 16
+    hv = np.empty(cap)
+    hi = np.empty(cap, np.int64)
+    size = 0
+    for v in range(n):
+        if math.isfinite(d[v]):
+            hv[size] = d[v]
+            hi[size] = v
+            size += 1
+    for k in range(size // 2 - 1, -1, -1):
+        _sift_down(hv, hi, k, size)
+    pops = 0
+    while size > 0 and pops < max_pops:
+        val = hv[0]
+        u = hi[0]
+        size -= 1
+        if size > 0:
+            hv[0] = hv[size]
+            hi[0] = hi[size]
+            _sift_down(hv, hi, 0, size)
+        pops += 1
+        if val > d[u]:
+            continue  # stale entry
+        for j in range(ptr[u], ptr[u + 1]):
+            k = corners[j]
+            v = c[k]
+            x = _corner_update(d, a[k], b[k], L[k], cx[k], cy[k], lac[k], lbc[k], good[k])
+            if x < d[v] - tol:
+                d[v] = x
+                if size == cap:
+                    cap *= 2
+                    hv2 = np.empty(cap)
+                    hi2 = np.empty(cap, np.int64)
+                    hv2[:size] = hv[:size]
+                    hi2[:size] = hi[:size]
+                    hv, hi = hv2, hi2
+                hv[size] = x
+                hi[size] = v
+                size += 1
+                _sift_up(hv, hi, size - 1)
+    return pops
+
+
+def _sift_up(hv, hi, k):
+    """Move heap entry k up to its place (min-heap on ``hv``, payload ``hi``)."""
+    val = hv[k]
+    idx = hi[k]
+    while k > 0:
+        p = (k - 1) // 2
+        if hv[p] <= val:
             break
-        ai, bi = a[idx], b[idx]
-        da, db = d[ai], d[bi]
-        Li = L[idx]
-        edge = np.minimum(da + lac[idx], db + lbc[idx])
-        nx = np.clip((db - da) / np.maximum(Li, 1e-300), -1.0, 1.0)
-        ny = np.sqrt(np.maximum(1.0 - nx * nx, 0.0))
-        cxi, cyi = cx[idx], cy[idx]
-        plane = da + nx * cxi + ny * cyi
-        xs = cxi - cyi * nx / np.maximum(ny, 1e-300)
-        causal = good[idx] & (np.abs(db - da) <= Li) & (ny > 1e-12) & (xs >= 0.0) & (xs <= Li) & np.isfinite(plane)
-        cand = np.full(len(c), np.inf)
-        cand[idx] = np.where(causal, np.minimum(plane, edge), edge)
-        best = np.minimum.reduceat(cand, starts)
-        old = d[verts]
-        lower = best < old - tol
-        if not lower.any():
+        hv[k] = hv[p]
+        hi[k] = hi[p]
+        k = p
+    hv[k] = val
+    hi[k] = idx
+
+
+def _sift_down(hv, hi, k, size):
+    """Move heap entry k down to its place among the first ``size`` entries."""
+    val = hv[k]
+    idx = hi[k]
+    while True:
+        m = 2 * k + 1
+        if m >= size:
             break
-        changed = np.zeros(n, dtype=bool)
-        changed[verts[lower]] = True
-        d[verts[lower]] = best[lower]
-        active = changed[a] | changed[b]
-    return d, it
+        if m + 1 < size and hv[m + 1] < hv[m]:
+            m += 1
+        if hv[m] >= val:
+            break
+        hv[k] = hv[m]
+        hi[k] = hi[m]
+        k = m
+    hv[k] = val
+    hi[k] = idx
+
+
+_corner_update = numba.njit(cache=True, inline="always")(_corner_update)
+_sift_down = numba.njit(cache=True)(_sift_down)
+_sift_up = numba.njit(cache=True)(_sift_up)
+_settle = numba.njit(cache=True)(_settle)
 
 
 def concatenate_curves(parts: list[SurfaceCurve]) -> SurfaceCurve:
@@ -378,15 +485,15 @@ class CurveDistanceSolver:
     surface : Surface (manifold triangle mesh)
     refine : lower the fast-marching result to the fixed point of the planar-front updates
         (``refine_distance``; default True)
-    max_iterations : at most this many refinement sweeps
+    max_updates_per_vertex : guard of the refinement (heap pops per vertex on average)
     """
 
-    def __init__(self, surface: Surface, refine: bool = True, max_iterations: int = 500):
+    def __init__(self, surface: Surface, refine: bool = True, max_updates_per_vertex: int = 500):
         import potpourri3d as pp3d
 
         self.refine = bool(refine)
-        self.max_iterations = int(max_iterations)
-        self.last_iterations = 0
+        self.max_updates_per_vertex = int(max_updates_per_vertex)
+        self.last_pops = 0
 
         if not surface.is_edge_manifold:
             raise InputError("geodesic distance needs an edge-manifold surface")
@@ -547,7 +654,7 @@ class CurveDistanceSolver:
         fixed = np.zeros(self.surface.n_vertices, dtype=bool)
         fixed[near] = True
         fixed[curve.element[curve.kind == VERTEX, 0]] = True
-        self.last_iterations = 0
+        self.last_pops = 0
         ids = np.zeros(0, np.int64)
         if extend_ends:
             # boundary vertices ahead of an end take their distance to the extension and act as
@@ -559,8 +666,8 @@ class CurveDistanceSolver:
             d[ids] = dd
             fixed[ids] = True
         if self.refine or (extend_ends and len(ids)):
-            d, self.last_iterations = refine_distance(self.surface.vertices, self.surface.faces, d, fixed,
-                                                      max_iterations=self.max_iterations)
+            d, self.last_pops = refine_distance(self.surface.vertices, self.surface.faces, d, fixed,
+                                                      max_updates_per_vertex=self.max_updates_per_vertex)
         if not np.all(np.isfinite(d)):
             # vertices the front never reached (other components) are infinitely far
             d = np.where(np.isfinite(d), d, np.inf)
@@ -641,7 +748,7 @@ class CurveDistanceSolver:
         d = np.where(np.isfinite(d), d, np.inf)
         fixed = s.boundary_vertices.copy()
         d[fixed] = 0.0
-        d, self.last_iterations = refine_distance(s.vertices, s.faces, d, fixed, max_iterations=self.max_iterations)
+        d, self.last_pops = refine_distance(s.vertices, s.faces, d, fixed, max_updates_per_vertex=self.max_updates_per_vertex)
         return d
 
     def signed_distance(self, curve: SurfaceCurve, extend_ends: bool = False) -> np.ndarray:

@@ -36,7 +36,13 @@
    when nothing was pruned; or, for a cap, a constant boundary with a single
    interior extremum.  Then for every regular value the level set has exactly
    two boundary crossings and no closed component, hence is one arc (up to
-   stubs inside pruned wiggles).
+   stubs inside pruned wiggles);
+6. with ``coarsen``, cuts the input mesh again along only the levels that carry a boundary
+   between two cells (:func:`coarsen_cut`) and carries the cells over: the
+   same cells with the same boundaries, without the extra vertices and thin
+   faces of the hundreds of critical levels that run through the middle of
+   the cells (on focus at 200k faces the full cut had 3.3 times the input's
+   faces, the coarse one 1.04 times).
 
 Example
 -------
@@ -454,7 +460,7 @@ def snap_to_levels(h: np.ndarray, levels: np.ndarray, radii: np.ndarray) -> np.n
 
 
 def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_height: float = 0.0,
-                       level_tolerance: float = 0.0) -> ReebDecomposition:
+                       level_tolerance: float = 0.0, coarsen: bool = False) -> ReebDecomposition:
     """Cut ``(V, F)`` along the level sets of ``h`` through ``critical_levels`` and keep one cell per
     Reeb-graph arc (see the module docstring).  Cells are verified but not required to pass: check
     ``result.checks.ok``.
@@ -473,6 +479,9 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
         that is not snapped, so every critical point of the snapped field lies on a cut level
         (degenerate ones on plateaus where a noisy boundary ran along a level set) and the
         decomposition is exact for it; ``cut.values`` is the snapped field.
+    coarsen : after the cells are found and verified on the full cut, cut the input again along
+        only the levels that carry a cell boundary (:func:`coarsen_cut`; default False): same
+        cells, far fewer faces.  ``pieces`` are then carried over per face.
     """
     h = np.asarray(h, dtype=np.float64)
     levels, radii = cluster_levels(critical_levels, level_tolerance)
@@ -492,6 +501,80 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
     labels = rank[raw].astype(np.int64)
     V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
     checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, merged_v)
-    return ReebDecomposition(cut=cut, labels=labels, pieces=pieces.astype(np.int64), n_cells=int(n_cells),
+    pieces = pieces.astype(np.int64)
+    if coarsen:
+        coarse = coarsen_cut(V, F, h, cut, labels, pieces, snap=snap)
+        if coarse is not None:
+            cut, labels, pieces = coarse
+            V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
+    return ReebDecomposition(cut=cut, labels=labels, pieces=pieces, n_cells=int(n_cells),
                              n_pieces=int(n_pieces), checks=checks, split_vertices=V2, split_faces=F2,
                              split_parent=vp)
+
+
+def boundary_levels(surface: Surface, cut: LevelCut, labels: np.ndarray) -> np.ndarray:
+    """(k,) bool over ``cut.levels``: does the level carry an edge between two different cells?
+
+    ``surface`` is the cut mesh (``cut.vertices``, ``cut.faces``), ``labels`` a cell per face.
+    Cells are unions of slab pieces, so every edge between two cells lies on a cut level.
+    """
+    ef = surface.edge_faces
+    inner = ef[:, 1] >= 0
+    e = np.flatnonzero(inner)
+    two = labels[ef[e, 0]] != labels[ef[e, 1]]
+    E = surface.edges[e[two]]
+    used = np.zeros(len(cut.levels), dtype=bool)
+    if len(E) == 0 or len(cut.levels) == 0:
+        return used
+    on = cut.on_level[E].all(axis=1)
+    val = cut.values[E[on, 0]]
+    k = np.clip(np.searchsorted(cut.levels, val), 0, len(cut.levels) - 1)
+    left = np.clip(k - 1, 0, len(cut.levels) - 1)
+    k = np.where(np.abs(cut.levels[left] - val) < np.abs(cut.levels[k] - val), left, k)
+    used[k] = True
+    return used
+
+
+def coarsen_cut(V, F, h, cut: LevelCut, labels: np.ndarray, pieces: np.ndarray, *, snap: float = 1e-9):
+    """Cut ``(V, F)`` again along only the levels that carry a cell boundary, and carry the cells over.
+
+    Every critical value is cut first (so that the Reeb graph can be read off the slab pieces),
+    but after merging most levels run through the middle of a cell; each of their crossings
+    leaves extra vertices and thin faces in the cell meshes (on a 1.15M-face body the cut mesh
+    had 2.75 times the faces).  Within one input face, the faces of the full cut lying between
+    two consecutive kept levels form a convex polygon crossed only by levels that separate no
+    cells, so they all belong to one cell: that cell is the label of the coarse faces of that
+    input face and band.  The cells are the same regions with the same boundaries (cut points
+    on the input edges are the same).
+
+    Returns ``(coarse cut, labels (m3,), pieces (m3,))``, pieces renumbered from the full cut's
+    in the same way, or None when every level is kept or the transfer is not consistent (then
+    the full cut stands).
+    """
+    s = Surface(cut.vertices, cut.faces)
+    used = boundary_levels(s, cut, labels)
+    if used.all():
+        return None
+    coarse = cut_along_levels(V, F, h, cut.levels[used], snap=snap)
+    if len(coarse.levels) != int(used.sum()):
+        return None  # kept levels closer than the snap tolerance: keep the full cut
+    # band of every fine face counted in kept levels only (levels at or below the face)
+    kept_below = np.r_[0, np.cumsum(used)]
+    fine_band = kept_below[cut.band]
+    nb = len(coarse.levels) + 1
+    fine_key = cut.parent_face * nb + fine_band
+    coarse_key = coarse.parent_face * nb + coarse.band
+    order = np.argsort(fine_key, kind="stable")
+    fk = fine_key[order]
+    first = np.r_[True, fk[1:] != fk[:-1]]
+    keys = fk[first]
+    lab_first = labels[order][first]
+    piece_first = pieces[order][first]
+    # every fine face of a (input face, band) must share the cell, and every coarse face must find one
+    grp = np.cumsum(first) - 1
+    if np.any(labels[order] != lab_first[grp]):
+        return None
+    j = np.searchsorted(keys, coarse_key)
+    if np.any(j >= len(keys)) or np.any(keys[np.minimum(j, len(keys) - 1)] != coarse_key):
+        return None
+    return coarse, lab_first[j].astype(np.int64), piece_first[j].astype(np.int64)

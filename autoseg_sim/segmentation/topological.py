@@ -50,6 +50,8 @@ Per geometric cell (each edge-connected component of it separately):
    (vertices inserted on the crossed edges) and the slab pieces between
    consecutive levels are merged into one cell per Reeb-graph arc
    (:func:`~autoseg_sim.segmentation.reeb_decomposition.reeb_decomposition`).
+   With ``coarsen_cuts`` the cell meshes keep only the cuts along levels that
+   bound a cell (same cells, a third of the faces on focus).
    Two tolerances keep noise from making cells: critical values chained
    closer than ``2 * level_tolerance_m`` are cut as one level (the vertices
    within their span snapped onto it, which provably adds no critical point
@@ -143,6 +145,14 @@ class TopologicalConfig:
         the level sets carries noise of the estimated directions that would otherwise put many
         critical levels a hair apart
     snap : relative snap tolerance of the iso-line cuts (default 1e-9)
+    coarsen_cuts : cut the cell meshes only along the levels that bound a cell, once the cells are
+        found on the cut along every critical level (default false).  The cells are the same, but
+        the meshes handed on lose the extra vertices and thin faces of the levels inside cells: on
+        focus at 200k faces 1.04 instead of 3.3 times the input's faces; at 1.15M faces the
+        run without robots took 135 s instead of 202 s and 2.8 instead of 4.8 GB.  The passes
+        planned on those meshes differ in detail: the ideal film is as uniform (focus at 4 cm, cv
+        0.1045 either way), but the robot replay of the regression case moved from cv 0.217 to
+        0.247, so it is not the default until the replay is less sensitive
     require_verified : raise ``StageError`` when no height function gives verified monotone disks
         for a cell (default false: keep the best attempt and flag its failing cells
         ``verified: false``; the built-in scenes always verify)
@@ -159,6 +169,7 @@ class TopologicalConfig:
     level_tolerance_m: float = field(default=0.0002, metadata={"min": 0.0, "max": 1.0, "unit": "m"})
     snap: float = field(default=1e-9, metadata={"min": 0.0, "lt": 0.5})
     require_verified: bool = False
+    coarsen_cuts: bool = False
 
     def validate(self) -> None:
         """Raise ``InputError`` for values out of range (also when built directly, not from TOML)."""
@@ -176,6 +187,7 @@ class TopologicalConfig:
             (0.0 <= self.level_tolerance_m <= 1.0, "level_tolerance_m", "must be in [0, 1]"),
             (0.0 <= self.snap < 0.5, "snap", "must be in [0, 0.5)"),
             (isinstance(self.require_verified, bool), "require_verified", "must be true or false"),
+            (isinstance(self.coarsen_cuts, bool), "coarsen_cuts", "must be true or false"),
         ]
         for ok, key, msg in checks:
             if not ok:
@@ -457,7 +469,7 @@ class TopologicalStage:
             cp = critical_points(s, cand.h)
             dec = reeb_decomposition(s.vertices, s.faces, cand.h, cp.levels, snap=cfg.snap,
                                      prune_height=self._prune_height(s),
-                                     level_tolerance=self._level_tolerance(s))
+                                     level_tolerance=self._level_tolerance(s), coarsen=cfg.coarsen_cuts)
             ok = dec.checks.ok
             if best is None or int((~ok).sum()) < int((~best[2].checks.ok).sum()):
                 best = (cand, cp, dec)

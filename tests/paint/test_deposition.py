@@ -145,25 +145,35 @@ def test_culled_evaluation_equals_dense_evaluation():
     cfg = SprayConfig()
     V, F = torus(0.4, 0.15, 0.025, jitter=0.2, seed=3)
     s = Surface(V, F)
-    # a pass diagonally across the torus, tilted so that parts of the tube hide others
+    # a pass diagonally across the torus, tilted
     a = np.array([-0.7, -0.3, 0.3])
     b = np.array([0.7, 0.4, 0.3])
     tilt = math.radians(25)
     rot = DOWN @ np.array([[1, 0, 0, 0], [0, math.cos(tilt), -math.sin(tilt), 0],
                            [0, math.sin(tilt), math.cos(tilt), 0], [0, 0, 0, 1.0]])
-    traj = Trajectory.from_arrays([0.0, 1.0, 2.0], [pose(a, rot), pose(0.5 * (a + b), DOWN), pose(b, rot)],
-                                  [True, True, True])
+    across = Trajectory.from_arrays([0.0, 1.0, 2.0], [pose(a, rot), pose(0.5 * (a + b), DOWN), pose(b, rot)],
+                                    [True, True, True])
+    # a pass beside the torus spraying towards its centre (-x): the near tube hides the inner wall
+    # of the far side, which faces the bell
+    side = np.array([[0, 0, -1.0, 0], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])
+    beside = Trajectory.from_arrays([0.0, 1.0], [pose([0.8, -0.2, 0.05], side), pose([0.8, 0.2, 0.05], side)],
+                                    [True, True])
     solver = DepositionSolver(s, cfg, cluster_size_m=0.04, max_pairs=20_000)
-    culled = solver.deposit(traj)
-    dense = solver.deposit(traj, dense=True)
-    assert culled.thickness_um.max() > 1
-    scale = dense.thickness_um.max()
-    assert np.max(np.abs(culled.thickness_um - dense.thickness_um)) <= 1e-9 * scale
-    assert culled.vertex_samples < 0.5 * dense.vertex_samples
-    assert culled.occlusion_rays == dense.occlusion_rays
-    # occlusion actually hides vertices facing the bell here
-    bare = DepositionSolver(s, cfg, occlusion=False).deposit(traj)
-    assert np.count_nonzero(bare.thickness_um > culled.thickness_um) > 0
+    bare_solver = DepositionSolver(s, cfg, occlusion=False, cluster_size_m=0.04, max_pairs=20_000)
+    for traj in (across, beside):
+        culled = solver.deposit(traj)
+        dense = solver.deposit(traj, dense=True)
+        assert culled.thickness_um.max() > 1
+        scale = dense.thickness_um.max()
+        assert np.max(np.abs(culled.thickness_um - dense.thickness_um)) <= 1e-9 * scale
+        assert culled.vertex_samples < 0.5 * dense.vertex_samples
+        assert culled.occlusion_rays == dense.occlusion_rays
+    # beside the torus, occlusion hides vertices that face the bell, all of them behind the inner
+    # equator of the near tube (x = R - r = 0.25)
+    bare = bare_solver.deposit(beside)
+    hidden = bare.thickness_um > culled.thickness_um + 1e-3 * scale
+    assert np.count_nonzero(hidden) > 20
+    assert np.all(s.vertices[hidden, 0] < 0.25)
 
 
 def test_sub_steps_follow_a_tenth_of_the_pattern_radius():

@@ -102,3 +102,26 @@ def test_cone_index_never_drops_a_point_with_paint():
         assert painted <= cand
         kept += len(cand)
     assert kept < 0.5 * 40 * len(X)  # and it does cull
+
+
+def test_compiled_pair_terms_give_the_rate_of_film_rate_m_s():
+    from autoseg_sim.paint.spray_model import pair_rate_terms
+
+    cfg = SprayConfig()
+    p = cfg.make_profile()
+    rng = np.random.default_rng(21)
+    bells = np.c_[rng.uniform(-0.1, 0.1, (30, 2)), rng.uniform(0.15, 0.3, 30)]
+    axes = np.c_[rng.normal(scale=0.2, size=(30, 2)), -np.ones(30)]
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    X = np.c_[rng.uniform(-0.3, 0.3, (400, 2)), rng.uniform(-0.05, 0.4, 400)]  # some behind the bells
+    N = rng.normal(size=(400, 3))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)  # some facing away
+    si = rng.integers(0, 30, 20_000)
+    vi = rng.integers(0, 400, 20_000)
+    want = film_rate_m_s(bells[si], axes[si], X[vi], N[vi], p, cfg.standoff_m)
+    k, r, g = pair_rate_terms(bells, axes, X, N, si, vi, cfg.standoff_m)
+    got = np.zeros(len(si))
+    got[k] = p.rate_m_s(r) * g
+    assert 0 < np.count_nonzero(want) < len(want) and len(k) < len(si)
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-12 * want.max())
+    assert np.array_equal(got > 0, want > 0)

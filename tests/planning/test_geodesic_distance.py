@@ -88,3 +88,96 @@ def test_locate_rejects_points_off_the_walk():
         locate_polyline(s, 0, np.array([[0.05, 0.05, 0.0], [0.9, 0.9, 0.0]]))
     c = locate_polyline(s, 0, np.array([[0.1, 0.05, 0.0], [0.25 * 2 / 3, 0.25 / 3, 0.0]]))
     assert c.kind.tolist()[0] in (VERTEX, EDGE, 2)
+
+
+# ------------------------------------------------------------------ refine_distance
+def _edge_graph_distance(V, F, sources):
+    """Dijkstra along mesh edges from ``sources`` (an over-estimate of the geodesic distance)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    w = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
+    G = sp.coo_matrix((w, (E[:, 0], E[:, 1])), shape=(len(V), len(V))).tocsr()
+    return dijkstra(G, directed=False, indices=sources, min_only=True)
+
+
+def _fixed_point_by_sweeps(V, F, d, fixed, tol=1e-12):
+    """Reference: plain Jacobi sweeps of the same corner update until nothing is lowered."""
+    from autoseg_sim.planning.geodesic_distance import _corner_update
+
+    upd = _corner_update.py_func
+    d = d.copy()
+    corners = []
+    for f in F:
+        for i in range(3):
+            c, a, b = f[i], f[(i + 1) % 3], f[(i + 2) % 3]
+            if fixed[c]:
+                continue
+            e = V[b] - V[a]
+            L = np.linalg.norm(e)
+            w = V[c] - V[a]
+            cx = w @ e / L
+            cy = np.linalg.norm(w - cx * e / L)
+            corners.append((c, a, b, L, cx, cy, np.linalg.norm(w), np.linalg.norm(V[c] - V[b]), cy > 1e-12 * L))
+    for _ in range(10_000):
+        new = d.copy()
+        for c, a, b, L, cx, cy, lac, lbc, good in corners:
+            new[c] = min(new[c], upd(d, a, b, L, cx, cy, lac, lbc, good))
+        if np.all(new >= d - tol):
+            return d
+        d = np.minimum(d, new)
+    raise AssertionError("sweeps did not converge")
+
+
+def test_refine_reaches_the_fixed_point_of_the_sweeps_on_a_jittered_hemisphere():
+    from autoseg_sim.planning.geodesic_distance import refine_distance
+
+    V, F = hemisphere(0.3, edge_length=0.06, jitter=0.3, seed=3)
+    fixed = np.abs(V[:, 2]) < 1e-9  # the equator (the boundary)
+    rough = _edge_graph_distance(V, F, np.flatnonzero(fixed))
+    d, pops = refine_distance(V, F, rough, fixed)
+    ref = _fixed_point_by_sweeps(V, F, rough, fixed)
+    assert pops >= len(V)
+    assert np.abs(d - ref).max() < 1e-8
+    assert np.all(d <= rough + 1e-15) and np.array_equal(d[fixed], rough[fixed])
+    # and it is the better geodesic distance: r (pi / 2 - polar angle)
+    exact = 0.3 * (np.pi / 2 - np.arccos(np.clip(V[:, 2] / 0.3, -1, 1)))
+    err_graph = np.abs(rough - exact).mean()
+    err_refined = np.abs(d - exact).mean()
+    assert err_refined < 0.5 * err_graph
+
+
+def test_refine_makes_a_straight_front_exact_on_a_jittered_moved_plane(rigid_motion):
+    from autoseg_sim.planning.geodesic_distance import refine_distance
+
+    V0, F = plane(0.8, 0.5, edge_length=0.03, jitter=0.25, seed=5)
+    T = rigid_motion(4)
+    V = V0 @ T[:3, :3].T + T[:3, 3]
+    fixed = V0[:, 0] <= V0[:, 0].min() + 1e-12
+    exact = V0[:, 0] - V0[:, 0].min()
+    rough = _edge_graph_distance(V, F, np.flatnonzero(fixed))
+    assert np.abs(rough - exact).max() > 0.01  # the edge graph zig-zags
+    before = rough.copy()
+    d, _ = refine_distance(V, F, rough, fixed)
+    assert np.array_equal(rough, before)  # input untouched
+    assert np.abs(d - exact).max() < 2e-3
+    assert np.median(np.abs(d - exact)) < 1e-6
+
+
+def test_refine_keeps_unreached_vertices_infinite_and_rejects_bad_shapes():
+    from autoseg_sim.errors import InputError
+    from autoseg_sim.planning.geodesic_distance import refine_distance
+
+    V, F = plane(0.2, 0.2, edge_length=0.05)
+    V2 = np.vstack([V, V + [1.0, 0, 0]])
+    F2 = np.vstack([F, F + len(V)])  # a second, unreached component
+    fixed = np.zeros(len(V2), bool)
+    fixed[0] = True
+    rough = np.full(len(V2), np.inf)
+    rough[0] = 0.0
+    d, _ = refine_distance(V2, F2, rough, fixed)
+    assert np.all(np.isfinite(d[:len(V)])) and np.all(np.isinf(d[len(V):]))
+    assert np.abs(d[:len(V)] - np.linalg.norm(V - V[0], axis=1)).max() < 0.02
+    with pytest.raises(InputError, match="refine_distance"):
+        refine_distance(V, F, rough, fixed)

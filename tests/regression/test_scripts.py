@@ -33,6 +33,7 @@ def test_help(script):
     ("regenerate_baselines.py", ["--bogus"]),
     ("bench_pipeline.py", ["--resolutions", "0"]),
     ("bench_pipeline.py", ["--scene", "no_such_scene"]),
+    ("bench_pipeline.py", ["--config", "no_such_config.toml"]),
 ])
 def test_bad_arguments_exit_2_with_one_line(script, args):
     r = _run(script, *args)

@@ -130,3 +130,34 @@ def test_higher_than_is_a_strict_total_order():
     w = np.array([1, 2, 2, 0])
     v = np.array([2, 1, 2, 3])
     assert higher_than(h, w, v).tolist() == [False, True, False, False]
+
+
+def test_coarsened_cut_keeps_the_cells_with_only_their_boundary_levels():
+    V, F = square_with_hole(jitter=0.2)
+    h = V[:, 1] + 0.1 * V[:, 0]
+    cp = critical_points(Surface(V, F), h)
+    extra = np.concatenate([cp.levels, np.linspace(0.05, 1.0, 17)])  # 17 levels inside cells
+    fine = reeb_decomposition(V, F, h, extra, coarsen=False)
+    d = reeb_decomposition(V, F, h, extra, coarsen=True)
+    assert d.n_cells == fine.n_cells and d.n_cells >= 4 and d.checks.ok.all()
+    assert len(d.cut.faces) < 0.8 * len(fine.cut.faces)
+    assert len(d.cut.levels) < len(fine.cut.levels)
+    # the same cells: equal areas and boundary lengths, same parent faces
+    a_f = np.bincount(fine.labels, Surface(fine.cut.vertices, fine.cut.faces).face_areas)
+    a_c = np.bincount(d.labels, Surface(d.cut.vertices, d.cut.faces).face_areas)
+    assert np.allclose(a_c, a_f, rtol=1e-12)
+    for c in range(d.n_cells):
+        pf = np.unique(fine.cut.parent_face[fine.labels == c])
+        pc = np.unique(d.cut.parent_face[d.labels == c])
+        assert np.array_equal(pf, pc)
+
+    def boundary_length(dec):
+        S = Surface(dec.split_vertices, dec.split_faces)
+        E = S.edges[S.edge_faces[:, 1] < 0]
+        return np.linalg.norm(S.vertices[E[:, 0]] - S.vertices[E[:, 1]], axis=1).sum()
+
+    assert boundary_length(d) == pytest.approx(boundary_length(fine), rel=1e-12)
+    assert_cells_monotone(d.cut.vertices, d.cut.faces, d.cut.values, d.labels)
+    # every kept level carries a boundary between two cells
+    from autoseg_sim.segmentation.reeb_decomposition import boundary_levels
+    assert boundary_levels(Surface(d.cut.vertices, d.cut.faces), d.cut, d.labels).all()

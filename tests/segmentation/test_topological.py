@@ -301,6 +301,27 @@ def test_scene_focus_cells_are_monotone_disks_partitioning_the_surface(scene_fn)
         assert c.info["height_sum_m"] > 0
 
 
+def test_coarsened_cuts_give_the_same_cells_with_fewer_faces_on_focus(scene_fn):
+    from autoseg_sim.segmentation.pipeline import segment
+
+    sc = scene_fn("focus", resolution=0.05)
+    seg = segment(sc.surface, stages=["geometric"])
+    full = TopologicalStage().segment(sc.surface, seg)
+    stage = TopologicalStage(TopologicalConfig(coarsen_cuts=True))
+    coarse = stage.segment(sc.surface, seg)
+    assert coarse.n_cells == full.n_cells
+    assert coarse.surface.n_faces < 0.6 * full.surface.n_faces
+    a_full = np.bincount(full.face_labels, full.surface.face_areas)
+    a_coarse = np.bincount(coarse.face_labels, coarse.surface.face_areas)
+    assert np.allclose(a_coarse, a_full, rtol=1e-9)
+    for cf, cc in zip(full.cells, coarse.cells):
+        assert cf.info == cc.info  # same height function, heights, verification
+    prune = max(stage.config.prune_height_m, stage.config.prune_edge_lengths * sc.surface.mean_edge_length)
+    assert_topological_result(seg, coarse, stub=4 * prune, samples=6)
+    with pytest.raises(InputError, match="coarsen_cuts"):
+        TopologicalConfig(coarsen_cuts="yes").validate()
+
+
 # ----------------------------------------------------------------------------- output, config, errors
 
 
