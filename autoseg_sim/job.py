@@ -9,11 +9,12 @@ by key) and a fingerprint of the surface.
 ``RunDir`` names the files of an output folder and lets the single-stage
 commands (``inspect``, ``segment``, ``plan``, ``simulate``) reuse what an
 earlier stage left there: every output records the fingerprint of the
-surface and of the stage tables it was made with, and is reused only when
-both match.
+surface, of the stage tables and of the code (a hash of the package's
+sources) it was made with, and is reused only when all three match.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -71,6 +72,22 @@ def tables_fingerprint(tables: Mapping[str, Any], names: Sequence[str]) -> str:
     return hashlib.sha256(dumps_json(sub).encode()).hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """A short hash of the ``autoseg_sim`` package's Python sources (paths and contents).
+
+    Part of every output fingerprint, so that outputs left by another version of the code are
+    recomputed rather than reused.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
 @dataclass(frozen=True)
 class Job:
     """A resolved scene with its merged stage tables."""
@@ -90,8 +107,9 @@ class Job:
         return dict(self.tables.get(name, {}))
 
     def fingerprint(self, *table_names: str) -> str:
-        """Surface fingerprint combined with the named tables."""
-        return f"{self.surface_fingerprint}-{tables_fingerprint(self.tables, table_names)}"
+        """Surface fingerprint combined with the named tables and the code version
+        (``code_fingerprint``)."""
+        return f"{self.surface_fingerprint}-{tables_fingerprint(self.tables, table_names)}-{code_fingerprint()}"
 
 
 def load_job(target: str, resolution: float | None = None, units: str | None = None,

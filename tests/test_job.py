@@ -38,3 +38,38 @@ def test_bad_resolution_and_out(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError, match="not a folder"):
         RunDir.create(f)
+
+
+def test_fingerprint_includes_the_code_version(monkeypatch):
+    import autoseg_sim.job as J
+
+    job = J.load_job("sphere_cap", resolution=0.1)
+    before = job.fingerprint("plan")
+    assert before.endswith("-" + J.code_fingerprint())
+    monkeypatch.setattr(J, "code_fingerprint", lambda: "another00000")
+    assert job.fingerprint("plan") != before
+
+
+def test_code_fingerprint_hashes_the_package_sources(tmp_path, monkeypatch):
+    import autoseg_sim.job as J
+
+    fp = J.code_fingerprint()
+    assert len(fp) == 12 and fp == J.code_fingerprint()
+    # the same hash from a copy of the sources, a different one after an edit
+    import shutil
+    from pathlib import Path
+    pkg = tmp_path / "autoseg_sim"
+    shutil.copytree(Path(J.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__"))
+
+    def fingerprint_of(root):
+        monkeypatch.setattr(J, "__file__", str(root / "job.py"))
+        J.code_fingerprint.cache_clear()
+        try:
+            return J.code_fingerprint()
+        finally:
+            monkeypatch.undo()
+            J.code_fingerprint.cache_clear()
+
+    assert fingerprint_of(pkg) == fp
+    (pkg / "planning" / "plan.py").write_text((pkg / "planning" / "plan.py").read_text() + "\n# edited\n")
+    assert fingerprint_of(pkg) != fp
