@@ -131,11 +131,13 @@ def refine_distance(vertices, faces, distance, fixed, *, max_updates_per_vertex:
     increase; ``fixed`` vertices (sources) keep theirs.
 
     The fixed point is reached by label correction in order of distance (a
-    heap, compiled with numba): every vertex is settled once in increasing
-    order of its value and re-evaluates its neighbours; a neighbour lowered
-    by more than ``tol`` (relative to the largest finite value) is queued
-    again.  When the start field is already close (fast marching), almost
-    every vertex is settled once, so the cost is O(n log n).
+    heap, compiled with numba): vertices are popped in increasing order of
+    their value, and each popped vertex re-evaluates the corners it is an
+    input of; a corner's vertex lowered by more than ``tol`` (relative to the
+    largest finite value) is queued again.  Every corner is so evaluated
+    after the last change of both its inputs.  When the start field is
+    already close (fast marching), most vertices are popped once or twice
+    (2.4 times on average on focus's cells), so the cost is O(n log n).
 
     Parameters
     ----------

@@ -61,7 +61,7 @@ Example
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -480,8 +480,8 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
         (degenerate ones on plateaus where a noisy boundary ran along a level set) and the
         decomposition is exact for it; ``cut.values`` is the snapped field.
     coarsen : after the cells are found and verified on the full cut, cut the input again along
-        only the levels that carry a cell boundary (:func:`coarsen_cut`; default False): same
-        cells, far fewer faces.  ``pieces`` are then carried over per face.
+        only the levels that carry a cell boundary (:func:`coarsened`; default False): same
+        cells, far fewer faces.
     """
     h = np.asarray(h, dtype=np.float64)
     levels, radii = cluster_levels(critical_levels, level_tolerance)
@@ -501,15 +501,28 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
     labels = rank[raw].astype(np.int64)
     V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
     checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, merged_v)
-    pieces = pieces.astype(np.int64)
-    if coarsen:
-        coarse = coarsen_cut(V, F, h, cut, labels, pieces, snap=snap)
-        if coarse is not None:
-            cut, labels, pieces = coarse
-            V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
-    return ReebDecomposition(cut=cut, labels=labels, pieces=pieces, n_cells=int(n_cells),
-                             n_pieces=int(n_pieces), checks=checks, split_vertices=V2, split_faces=F2,
-                             split_parent=vp)
+    dec = ReebDecomposition(cut=cut, labels=labels, pieces=pieces.astype(np.int64), n_cells=int(n_cells),
+                            n_pieces=int(n_pieces), checks=checks, split_vertices=V2, split_faces=F2,
+                            split_parent=vp)
+    return coarsened(V, F, dec, snap=snap) if coarsen else dec
+
+
+def coarsened(V, F, dec: ReebDecomposition, *, snap: float = 1e-9) -> ReebDecomposition:
+    """``dec`` (a decomposition of ``(V, F)``) with its cut redone along only the levels that bound
+    a cell (:func:`coarsen_cut`), or ``dec`` itself when that changes nothing or is not consistent.
+
+    The cells, their number and their checks stay those found on the full cut; ``pieces`` then
+    gives each coarse face the slab piece of one of the full cut's faces it covers (``n_pieces``
+    still counts the full cut's).  The field is the one that was cut (``dec.cut.values`` on the
+    input vertices, snapping included).
+    """
+    V = np.asarray(V, dtype=np.float64)
+    coarse = coarsen_cut(V, F, dec.cut.values[:len(V)], dec.cut, dec.labels, dec.pieces, snap=snap)
+    if coarse is None:
+        return dec
+    cut, labels, pieces = coarse
+    V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
+    return replace(dec, cut=cut, labels=labels, pieces=pieces, split_vertices=V2, split_faces=F2, split_parent=vp)
 
 
 def boundary_levels(surface: Surface, cut: LevelCut, labels: np.ndarray) -> np.ndarray:
@@ -547,9 +560,9 @@ def coarsen_cut(V, F, h, cut: LevelCut, labels: np.ndarray, pieces: np.ndarray, 
     input face and band.  The cells are the same regions with the same boundaries (cut points
     on the input edges are the same).
 
-    Returns ``(coarse cut, labels (m3,), pieces (m3,))``, pieces renumbered from the full cut's
-    in the same way, or None when every level is kept or the transfer is not consistent (then
-    the full cut stands).
+    Returns ``(coarse cut, labels (m3,), pieces (m3,))``, each coarse face taking the label and
+    slab piece of the first full-cut face of its (input face, band), or None when every level is
+    kept or the transfer is not consistent (then the full cut stands).
     """
     s = Surface(cut.vertices, cut.faces)
     used = boundary_levels(s, cut, labels)

@@ -108,7 +108,7 @@ from ..geometry.surface import Surface
 from .critical_points import critical_points
 from .direction_field import frustrated_edge_fraction, orient_line_field, transport_line_field
 from .morse_height import GradientIntegrator, boundary_variation, face_gradients, hat_gradients
-from .reeb_decomposition import ReebDecomposition, reeb_decomposition
+from .reeb_decomposition import ReebDecomposition, coarsened, reeb_decomposition
 from .result import Segmentation, StageResult
 
 __all__ = ["TopologicalConfig", "TopologicalStage", "topological_segment", "level_direction_error_deg",
@@ -149,7 +149,7 @@ class TopologicalConfig:
         found on the cut along every critical level (default false).  The cells are the same, but
         the meshes handed on lose the extra vertices and thin faces of the levels inside cells: on
         focus at 200k faces 1.04 instead of 3.3 times the input's faces; at 1.15M faces the
-        run without robots took 135 s instead of 202 s and 2.8 instead of 4.8 GB.  The passes
+        run without robots took 133 s instead of 202 s and 2.8 instead of 4.8 GB.  The passes
         planned on those meshes differ in detail: the ideal film is as uniform (focus at 4 cm, cv
         0.1045 either way), but the robot replay of the regression case moved from cv 0.217 to
         0.247, so it is not the default until the replay is less sensitive
@@ -469,7 +469,7 @@ class TopologicalStage:
             cp = critical_points(s, cand.h)
             dec = reeb_decomposition(s.vertices, s.faces, cand.h, cp.levels, snap=cfg.snap,
                                      prune_height=self._prune_height(s),
-                                     level_tolerance=self._level_tolerance(s), coarsen=cfg.coarsen_cuts)
+                                     level_tolerance=self._level_tolerance(s))
             ok = dec.checks.ok
             if best is None or int((~ok).sum()) < int((~best[2].checks.ok).sum()):
                 best = (cand, cp, dec)
@@ -477,6 +477,8 @@ class TopologicalStage:
                 break
             failures.append(f"{cand.kind}: " + "; ".join(dec.checks.problems()[:3]))
         cand, cp, dec = best
+        if cfg.coarsen_cuts:  # only the kept attempt: the others are thrown away
+            dec = coarsened(s.vertices, s.faces, dec, snap=cfg.snap)
         problems: dict[int, str] = {}
         if not dec.checks.ok.all():
             if cfg.require_verified:

@@ -55,6 +55,15 @@ def test_cluster_levels_and_snapping_keep_the_vertex_order():
     assert np.all(np.sign(h[i] - h[j])[mixed] == np.sign(hs[i] - hs[j])[mixed])
 
 
+def square_with_extra_levels(jitter=0.0):
+    """The square with a hole, ``h = y + 0.1 x``, and its critical levels plus 17 levels that
+    bound no cell."""
+    V, F = square_with_hole(jitter=jitter)
+    h = V[:, 1] + 0.1 * V[:, 0]
+    cp = critical_points(Surface(V, F), h)
+    return V, F, h, np.concatenate([cp.levels, np.linspace(0.05, 1.0, 17)])
+
+
 def test_square_with_hole_gives_four_monotone_disks():
     V, F = square_with_hole()
     h = V[:, 1] + 0.1 * V[:, 0]
@@ -71,10 +80,7 @@ def test_square_with_hole_gives_four_monotone_disks():
 
 
 def test_extra_cut_levels_are_merged_away():
-    V, F = square_with_hole()
-    h = V[:, 1] + 0.1 * V[:, 0]
-    cp = critical_points(Surface(V, F), h)
-    extra = np.concatenate([cp.levels, np.linspace(0.05, 1.0, 17)])
+    V, F, h, extra = square_with_extra_levels()
     d = reeb_decomposition(V, F, h, extra)
     assert d.n_cells == 4 and d.checks.ok.all() and d.n_pieces > 20
 
@@ -133,10 +139,7 @@ def test_higher_than_is_a_strict_total_order():
 
 
 def test_coarsened_cut_keeps_the_cells_with_only_their_boundary_levels():
-    V, F = square_with_hole(jitter=0.2)
-    h = V[:, 1] + 0.1 * V[:, 0]
-    cp = critical_points(Surface(V, F), h)
-    extra = np.concatenate([cp.levels, np.linspace(0.05, 1.0, 17)])  # 17 levels inside cells
+    V, F, h, extra = square_with_extra_levels(jitter=0.2)
     fine = reeb_decomposition(V, F, h, extra, coarsen=False)
     d = reeb_decomposition(V, F, h, extra, coarsen=True)
     assert d.n_cells == fine.n_cells and d.n_cells >= 4 and d.checks.ok.all()
@@ -161,3 +164,22 @@ def test_coarsened_cut_keeps_the_cells_with_only_their_boundary_levels():
     # every kept level carries a boundary between two cells
     from autoseg_sim.segmentation.reeb_decomposition import boundary_levels
     assert boundary_levels(Surface(d.cut.vertices, d.cut.faces), d.cut, d.labels).all()
+
+
+def test_coarsening_falls_back_to_the_full_cut_when_cells_do_not_transfer():
+    from autoseg_sim.segmentation.reeb_decomposition import coarsen_cut, coarsened
+
+    V, F, h, extra = square_with_extra_levels()
+    fine = reeb_decomposition(V, F, h, extra)
+    assert coarsen_cut(V, F, h, fine.cut, fine.labels, fine.pieces) is not None
+    # labels that change between two faces of one strip (one input face, between two consecutive
+    # levels, triangulated into several faces) cannot be carried over
+    key = fine.cut.parent_face * (len(fine.cut.levels) + 1) + fine.cut.band
+    shared = np.flatnonzero(np.bincount(key) >= 2)[0]
+    face = np.flatnonzero(key == shared)[0]
+    bad = fine.labels.copy()
+    bad[face] = (bad[face] + 1) % fine.n_cells
+    assert coarsen_cut(V, F, h, fine.cut, bad, fine.pieces) is None
+    # a decomposition cut only along its cell boundaries is returned as it is
+    once = coarsened(V, F, fine)
+    assert once is not fine and coarsened(V, F, once) is once
