@@ -11,6 +11,13 @@ so a pass painted from waypoint ``a`` to ``b`` sprays exactly over
 ``cell_id`` and ``pass_id`` tag each waypoint with the planner's cell and pass
 (-1 for air moves and turns).
 
+``flow_scale`` is the paint flow at each waypoint relative to the ``[spray]``
+flow rate (default 1): segment ``i`` sprays at ``flow_scale[i]`` times the
+nominal flow (the value at its start, as a brush set at a waypoint holds until
+the next one), so the film it lays scales with it.  A robot that must run a
+pass slower than planned keeps the film by scaling the flow of that pass by
+the same factor (a brush change per pass).
+
 Example
 -------
 >>> import numpy as np
@@ -46,9 +53,10 @@ class Trajectory:
     world_from_tool : (n, 4, 4) float, rigid transforms (metres)
     spray_on : (n,) bool
     cell_id, pass_id : (n,) int, optional (default -1)
+    flow_scale : (n,) float >= 0, optional (default 1): flow relative to the nominal flow rate
     """
 
-    def __init__(self, time_s, world_from_tool, spray_on, cell_id=None, pass_id=None):
+    def __init__(self, time_s, world_from_tool, spray_on, cell_id=None, pass_id=None, flow_scale=None):
         t = np.array(time_s, dtype=np.float64).reshape(-1)
         T = np.array(world_from_tool, dtype=np.float64)
         s = np.array(spray_on, dtype=bool).reshape(-1)
@@ -75,11 +83,17 @@ class Trajectory:
         p = -np.ones(n, np.int64) if pass_id is None else np.array(pass_id, dtype=np.int64).reshape(-1)
         if c.shape != (n,) or p.shape != (n,):
             raise InputError("cell_id and pass_id must have one entry per waypoint")
+        f = np.ones(n) if flow_scale is None else np.array(flow_scale, dtype=np.float64).reshape(-1)
+        if f.shape != (n,):
+            raise InputError(f"flow_scale must have shape ({n},), got {f.shape}")
+        if not np.all(np.isfinite(f)) or np.any(f < 0):
+            raise InputError("flow_scale must be finite and >= 0")
         object.__setattr__(self, "time_s", _ro(t))
         object.__setattr__(self, "world_from_tool", _ro(T))
         object.__setattr__(self, "spray_on", _ro(s))
         object.__setattr__(self, "cell_id", _ro(c))
         object.__setattr__(self, "pass_id", _ro(p))
+        object.__setattr__(self, "flow_scale", _ro(f))
 
     def __setattr__(self, key, value):
         raise AttributeError("Trajectory is immutable")
@@ -91,9 +105,10 @@ class Trajectory:
         return f"Trajectory(waypoints={len(self)}, duration_s={self.duration_s:.3f})"
 
     @classmethod
-    def from_arrays(cls, time_s, world_from_tool, spray_on, cell_id=None, pass_id=None) -> "Trajectory":
+    def from_arrays(cls, time_s, world_from_tool, spray_on, cell_id=None, pass_id=None,
+                    flow_scale=None) -> "Trajectory":
         """Build a trajectory from plain arrays (so users can score their own paths)."""
-        return cls(time_s, world_from_tool, spray_on, cell_id, pass_id)
+        return cls(time_s, world_from_tool, spray_on, cell_id, pass_id, flow_scale)
 
     # ---------------------------------------------------------------- derived
     @cached_property
@@ -115,6 +130,11 @@ class Trajectory:
     def segment_spray(self) -> np.ndarray:
         """(n-1,) bool, segments that spray (both ends on)."""
         return _ro(self.spray_on[:-1] & self.spray_on[1:])
+
+    @cached_property
+    def segment_flow_scale(self) -> np.ndarray:
+        """(n-1,) relative flow of each segment (``flow_scale`` at its start; 0 where it does not spray)."""
+        return _ro(np.where(self.segment_spray, self.flow_scale[:-1], 0.0))
 
     @cached_property
     def speed_m_s(self) -> np.ndarray:
@@ -142,6 +162,13 @@ class Trajectory:
     def spray_time_s(self) -> float:
         """Time with the spray on, seconds."""
         return float(np.diff(self.time_s)[self.segment_spray].sum())
+
+    @property
+    def nominal_spray_time_s(self) -> float:
+        """Spray time weighted by the relative flow (the time at nominal flow that sprays as much), s."""
+        if len(self) < 2:
+            return 0.0
+        return float(np.dot(np.diff(self.time_s), self.segment_flow_scale))
 
     def interpolate(self, t) -> np.ndarray:
         """(k, 4, 4) poses at times ``t`` (clamped to the trajectory), lerp position, slerp rotation."""
@@ -183,6 +210,7 @@ class Trajectory:
             "speed_m_s": np.array(self.speed_m_s),
             "cell_id": np.array(self.cell_id),
             "pass_id": np.array(self.pass_id),
+            "flow_scale": np.array(self.flow_scale),
         }
 
     def save(self, path: str | os.PathLike) -> None:
@@ -195,7 +223,7 @@ class Trajectory:
         if missing:
             raise InputError(f"trajectory arrays lack {', '.join(missing)}")
         return cls(arrays["time_s"], arrays["world_from_tool"], arrays["spray_on"],
-                   arrays.get("cell_id"), arrays.get("pass_id"))
+                   arrays.get("cell_id"), arrays.get("pass_id"), arrays.get("flow_scale"))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Trajectory":

@@ -36,3 +36,20 @@ def test_bad_arrays():
         Trajectory(t, T2, np.ones(5, bool))
     with pytest.raises(InputError, match="shape"):
         Trajectory(t, T[:3], np.ones(5, bool))
+
+
+def test_flow_scale_defaults_to_one_and_round_trips(tmp_path):
+    t, T = _line()
+    traj = Trajectory(t, T, np.ones(5, bool))
+    assert np.array_equal(traj.flow_scale, np.ones(5))
+    flow = [0.5, 0.5, 2.0, 2.0, 1.0]
+    traj = Trajectory(t, T, [True, True, True, False, False], flow_scale=flow)
+    # segment i sprays at the flow of its start waypoint; segments that do not spray have none
+    assert traj.segment_flow_scale.tolist() == [0.5, 0.5, 0.0, 0.0]
+    assert traj.nominal_spray_time_s == pytest.approx(0.5 * 0.5 + 0.5 * 0.5)
+    traj.save(tmp_path / "t.npz")
+    assert np.array_equal(Trajectory.load(tmp_path / "t.npz").flow_scale, flow)
+    with pytest.raises(InputError, match="flow_scale"):
+        Trajectory(t, T, np.ones(5, bool), flow_scale=[1, 1, -1, 1, 1])
+    with pytest.raises(InputError, match="flow_scale"):
+        Trajectory(t, T, np.ones(5, bool), flow_scale=[1, 1])

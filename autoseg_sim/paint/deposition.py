@@ -70,6 +70,8 @@ class Exposures:
     spray_axes : (k, 3) unit spray axes (tool z)
     tool_x : (k, 3) unit tool x axes (to orient the rays of the transfer efficiency)
     segment : (k,) trajectory segment of each sample
+    flow : (k,) paint flow of each sample relative to the nominal flow rate (the trajectory's
+        ``segment_flow_scale``; default 1)
     """
 
     time_s: np.ndarray
@@ -78,6 +80,16 @@ class Exposures:
     spray_axes: np.ndarray
     tool_x: np.ndarray
     segment: np.ndarray
+    flow: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.flow is None:
+            object.__setattr__(self, "flow", np.ones(len(self.time_s)))
+
+    @property
+    def dose_s(self) -> np.ndarray:
+        """(k,) duration times relative flow: the time at nominal flow each sample stands for, s."""
+        return self.dt_s * self.flow
 
     def __len__(self) -> int:
         return len(self.time_s)
@@ -97,7 +109,7 @@ class Exposures:
 
     def slice(self, a: int, b: int) -> "Exposures":
         return Exposures(self.time_s[a:b], self.dt_s[a:b], self.bell_positions[a:b], self.spray_axes[a:b],
-                         self.tool_x[a:b], self.segment[a:b])
+                         self.tool_x[a:b], self.segment[a:b], self.flow[a:b])
 
 
 def exposure_steps(trajectory: Trajectory, spray: SprayConfig, max_step_fraction: float = 0.1) -> Exposures:
@@ -135,7 +147,8 @@ def exposure_steps(trajectory: Trajectory, spray: SprayConfig, max_step_fraction
         pos[a:a + chunk] = P[:, :3, 3]
         axz[a:a + chunk] = P[:, :3, 2]
         axx[a:a + chunk] = P[:, :3, 0]
-    return Exposures(times, dt, pos, axz, axx, seg[rep].astype(np.int64))
+    flow = trajectory.segment_flow_scale[seg][rep]
+    return Exposures(times, dt, pos, axz, axx, seg[rep].astype(np.int64), np.ascontiguousarray(flow))
 
 
 # ------------------------------------------------------------------ results
@@ -144,7 +157,7 @@ class DepositionResult:
     """What ``deposit`` returns.
 
     thickness_um : (n,) dry film thickness per vertex, um
-    sprayed_volume_m3 : wet paint sprayed (flow rate x spray time), m^3
+    sprayed_volume_m3 : wet paint sprayed (flow rate x spray time, each step at its relative flow), m^3
     solids_volume_m3 : dry film volume sprayed (sprayed x solids fraction), m^3
     deposited_volume_m3 : integral of the film over the paint target (linear interpolant), m^3
     transfer_efficiency : share of the sprayed flux landing on the front of paint-target faces (rays)
@@ -316,7 +329,7 @@ class DepositionSolver:
             rays = len(k)
             clear = ~blocked
             s, v, rate = s[clear], v[clear], rate[clear]
-        _scatter_add(out, v, rate * ex.dt_s[s])
+        _scatter_add(out, v, rate * ex.dose_s[s])
         return len(si), rays
 
     def _accumulate_numpy(self, ex: Exposures, si: np.ndarray, vi: np.ndarray, out: np.ndarray) -> tuple[int, int]:
@@ -330,7 +343,7 @@ class DepositionSolver:
             blocked = self.caster.segment_blocked(c[pos], self.V[vi[pos]], self.occlusion_gap_m)
             rays = len(pos)
             pos = pos[~blocked]
-        out += np.bincount(vi[pos], weights=rate[pos] * ex.dt_s[si[pos]], minlength=len(out))
+        out += np.bincount(vi[pos], weights=rate[pos] * ex.dose_s[si[pos]], minlength=len(out))
         return len(si), rays
 
     def film_m(self, ex: Exposures, *, dense: bool = False) -> tuple[np.ndarray, int, int]:
@@ -383,7 +396,7 @@ class DepositionSolver:
         splitting the flux into ``rings`` equal parts and ``angles`` even
         angles (rotated at random per step); each ray carries an equal share.
         """
-        if len(ex) == 0 or ex.dt_s.sum() <= 0:
+        if len(ex) == 0 or ex.dose_s.sum() <= 0:
             return 0.0, 0.0, 0
         nr, na = self.te_rays
         radii = self.profile.radius_quantile((np.arange(nr) + 0.5) / nr)
@@ -423,7 +436,7 @@ class DepositionSolver:
                 front &= np.where(hit, target[np.maximum(face, 0)], False)
             landed[a:b] = front.reshape(k, -1).mean(axis=1)
             back[a:b] = backs.reshape(k, -1).mean(axis=1)
-        w = ex.dt_s / ex.dt_s.sum()
+        w = ex.dose_s / ex.dose_s.sum()  # each step's share of the paint sprayed
         return float(np.dot(w, landed)), float(np.dot(w, back)), rays
 
     # ------------------------------------------------------------- all
@@ -462,7 +475,7 @@ class DepositionSolver:
         frames, film, samples, rays = self.film_keyframes_m(ex, kt, dense=dense)
         te, back, te_rays = self.transfer_efficiency(ex, mask)
         spray_time = float(ex.dt_s.sum())
-        sprayed = self.spray.flow_rate_m3_s * spray_time
+        sprayed = self.spray.flow_rate_m3_s * float(ex.dose_s.sum())
         solids = sprayed * self.spray.solids_fraction
         deposited = film_integral_m3(self.surface, film, mask)
         return DepositionResult(

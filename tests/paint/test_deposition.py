@@ -272,3 +272,20 @@ def test_film_keyframes_are_running_sums_ending_at_the_final_film():
     assert kf[0][x < 0.2].sum() > kf[0][x > 0.6].sum()
     plain = solver.deposit(traj)
     np.testing.assert_allclose(plain.thickness_um, res.thickness_um, rtol=1e-12)
+
+
+def test_flow_scale_scales_the_film_and_the_sprayed_volume():
+    # a pass run at half the speed with half the flow (a brush change) lays the same film
+    cfg = SprayConfig()
+    s = centered_plate(0.6, 0.4, 0.02)
+    z = cfg.standoff_m
+    fast = deposit(s, straight_pass([-0.5, 0, z], [0.5, 0, z], 1.0), cfg)
+    slow = straight_pass([-0.5, 0, z], [0.5, 0, z], 0.5)
+    slow_half = Trajectory.from_arrays(slow.time_s, slow.world_from_tool, slow.spray_on, flow_scale=[0.5, 0.5])
+    res = deposit(s, slow_half, cfg)
+    assert np.allclose(res.thickness_um, fast.thickness_um, rtol=1e-9, atol=1e-12)
+    assert res.spray_time_s == pytest.approx(2 * fast.spray_time_s)
+    assert res.sprayed_volume_m3 == pytest.approx(fast.sprayed_volume_m3, rel=1e-12)
+    assert res.transfer_efficiency == pytest.approx(fast.transfer_efficiency, abs=0.02)
+    # mass balance holds with the scaled flow
+    assert res.deposited_volume_m3 == pytest.approx(res.solids_volume_m3 * res.film_transfer_efficiency, rel=1e-9)
