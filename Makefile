@@ -26,11 +26,13 @@ system-deps:
 	  fi; \
 	fi
 
-$(STAMP): pyproject.toml
+# constraints.txt pins the versions the regression baselines were made with; the environment is
+# reinstalled whenever it or pyproject.toml changes.
+$(STAMP): pyproject.toml constraints.txt
 	@$(MAKE) --no-print-directory system-deps
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test]'
 	@touch $@
 
 demo: $(STAMP)

@@ -17,7 +17,7 @@ import sys
 from .errors import InputError, StageError
 
 #: Sub-command modules in the order ``--help`` lists them.
-COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "view")
+COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "view", "config")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,6 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="autoseg-sim",
         description="Turn a car-body surface mesh into spray-painting robot trajectories and prove them in simulation.",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"autoseg-sim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:

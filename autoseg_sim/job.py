@@ -1,16 +1,18 @@
-"""What a command works on: a scene plus the stage tables, and the output folder it shares with other commands.
+"""What a command works on: a scene plus its one run configuration, and the output folder it shares with other commands.
 
 ``load_job`` resolves ``SCENE_OR_MESH`` (a built-in scene name, a scene
 ``.toml`` or a mesh file) with the ``--resolution``, ``--units`` and
-``--config`` options into a ``Job``: the scene, the merged stage tables
-(scene file tables overlaid by the ``--config`` file, table by table and key
-by key) and a fingerprint of the surface.
+``--config`` options into a ``Job``: the scene, its ``RunConfig`` (the
+scene file's tables overlaid by the ``--config`` file's, table by table and
+key by key, parsed once; see ``run_config``) and a fingerprint of the
+surface.  Precedence of the surface options: ``--resolution`` / ``--units``,
+then the ``--config`` file's ``[surface]``, then the scene file's.
 
 ``RunDir`` names the files of an output folder and lets the single-stage
 commands (``inspect``, ``segment``, ``plan``, ``simulate``) reuse what an
 earlier stage left there: every output records the fingerprint of the
-surface, of the stage tables and of the code (a hash of the package's
-sources) it was made with, and is reused only when all three match.
+surface, of the configuration tables and of the code (a hash of the
+package's sources) it was made with, and is reused only when all three match.
 """
 from __future__ import annotations
 
@@ -24,13 +26,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .atomic_io import dumps_json
 from .config import read_toml
 from .errors import InputError
-
-#: Stage tables a config file may contain (besides ``[paint]``).
-STAGE_TABLES = ("surface", "paint", "geometric", "topological", "path", "plan", "spray", "robot", "score",
-                "recording", "paint_target")
 
 OUTPUT_FILES = (
     "surface_report.json",
@@ -47,29 +44,12 @@ OUTPUT_FILES = (
 )
 
 
-def merge_tables(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
-    """Overlay ``override`` on ``base``: tables merge key by key, other values replace."""
-    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in base.items()}
-    for k, v in override.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
-            out[k] = merge_tables(out[k], v)
-        else:
-            out[k] = dict(v) if isinstance(v, Mapping) else v
-    return out
-
-
 def surface_fingerprint(V: np.ndarray, F: np.ndarray) -> str:
     """A short hash of the vertex and face arrays (identical surfaces, identical fingerprint)."""
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(V, dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(F, dtype=np.int64).tobytes())
     return h.hexdigest()[:16]
-
-
-def tables_fingerprint(tables: Mapping[str, Any], names: Sequence[str]) -> str:
-    """A short hash of the named tables (missing tables count as empty)."""
-    sub = {n: tables.get(n, {}) for n in names}
-    return hashlib.sha256(dumps_json(sub).encode()).hexdigest()[:16]
 
 
 @functools.lru_cache(maxsize=1)
@@ -90,10 +70,10 @@ def code_fingerprint() -> str:
 
 @dataclass(frozen=True)
 class Job:
-    """A resolved scene with its merged stage tables."""
+    """A resolved scene with its run configuration (``run_config.RunConfig``)."""
 
     scene: Any
-    tables: Mapping[str, Any]
+    config: Any
     surface_fingerprint: str
     target: str
     config_path: str | None = None
@@ -102,42 +82,46 @@ class Job:
     def surface(self):
         return self.scene.surface
 
-    def table(self, name: str) -> dict[str, Any]:
-        """The merged TOML table ``[name]`` (empty if absent)."""
-        return dict(self.tables.get(name, {}))
-
     def fingerprint(self, *table_names: str) -> str:
-        """Surface fingerprint combined with the named tables and the code version
+        """Surface fingerprint combined with the named tables' values and the code version
         (``code_fingerprint``)."""
-        return f"{self.surface_fingerprint}-{tables_fingerprint(self.tables, table_names)}-{code_fingerprint()}"
+        return f"{self.surface_fingerprint}-{self.config.fingerprint(*table_names)}-{code_fingerprint()}"
+
+
+def _config_layer(config: str | os.PathLike | Mapping[str, Any] | None) -> tuple[str, dict[str, Any]]:
+    """``(where, tables)`` of a ``--config`` file or a mapping of tables."""
+    if config is None:
+        return "config", {}
+    if isinstance(config, Mapping):
+        return "config", {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in config.items()}
+    return f"config file {config}", read_toml(config)
 
 
 def load_job(target: str, resolution: float | None = None, units: str | None = None,
-             config_path: str | os.PathLike | None = None) -> Job:
-    """Resolve a scene name / scene file / mesh path plus options into a ``Job``."""
+             config_path: str | os.PathLike | Mapping[str, Any] | None = None) -> Job:
+    """Resolve a scene name / scene file / mesh path plus options into a ``Job``.
+
+    ``config_path`` : a TOML file of run tables, or a mapping of tables (Python callers).
+    Problems are ``InputError`` naming the file, the table and the key.
+    """
+    from .run_config import RunConfig, check_tables
     from .scenes.registry import scene as load_scene
 
     if resolution is not None and not (np.isfinite(resolution) and resolution > 0):
         raise InputError(f"--resolution must be a positive length in metres (got {resolution})")
-    override: dict[str, Any] = {}
-    if config_path is not None:
-        override = read_toml(config_path)
-        unknown = sorted(set(override) - set(STAGE_TABLES))
-        if unknown:
-            raise InputError(f"config file {config_path}: unknown table [{unknown[0]}] "
-                             f"(known: {', '.join(STAGE_TABLES)})")
-        bad = [k for k, v in override.items() if not isinstance(v, Mapping)]
-        if bad:
-            raise InputError(f"config file {config_path}: '{bad[0]}' must be a table")
+    where, override = _config_layer(config_path)
+    surface_opts = check_tables(override, where).get("surface", {})  # checked before the mesh is read
+    if resolution is None:
+        resolution = surface_opts.get("resolution_m")
+    if units is None:
+        units = surface_opts.get("units")
     sc = load_scene(target, resolution=resolution, units=units)
-    tables = merge_tables(dict(getattr(sc, "stage_config", {}) or {}), override)
-    paint = getattr(sc, "paint", None)
-    if paint is not None:
-        tables = merge_tables({"paint": {"target_thickness_um": paint.target_thickness_um,
-                                         "tolerance_fraction": paint.tolerance_fraction}}, tables)
+    scene_where = f"scene file {sc.scene_file}" if sc.scene_file else f"scene {sc.name}"
+    used = {"surface": {k: v for k, v in (("resolution_m", sc.resolution_m), ("units", sc.units)) if v is not None}}
+    config = RunConfig.from_layers([(scene_where, dict(sc.stage_config)), (where, override), ("surface", used)])
     fp = surface_fingerprint(sc.surface.vertices, sc.surface.faces)
-    return Job(scene=sc, tables=tables, surface_fingerprint=fp, target=str(target),
-               config_path=str(config_path) if config_path else None)
+    return Job(scene=sc, config=config, surface_fingerprint=fp, target=str(target),
+               config_path=None if config_path is None or isinstance(config_path, Mapping) else str(config_path))
 
 
 @dataclass(frozen=True)

@@ -63,11 +63,8 @@ def keyframe_times(trajectory: Trajectory, count: int) -> np.ndarray:
 def simulate_paint(
     surface: Surface,
     trajectory: Trajectory,
+    config=None,
     *,
-    spray_table: Mapping[str, Any] | None = None,
-    score_table: Mapping[str, Any] | None = None,
-    paint_table: Mapping[str, Any] | None = None,
-    robot_table: Mapping[str, Any] | None = None,
     use_robot: bool = True,
     face_mask: np.ndarray | None = None,
     cell_labels: np.ndarray | None = None,
@@ -81,8 +78,8 @@ def simulate_paint(
     ----------
     surface : the body (metres)
     trajectory : the planned trajectory
-    spray_table, score_table, paint_table, robot_table : the ``[spray]``, ``[score]``, ``[paint]``
-        and ``[robot]`` TOML tables (checked by their stages)
+    config : the run configuration (``run_config.RunConfig``; default the built-in defaults): its
+        ``[spray]``, ``[paint]``, ``[score]`` and ``[robot]`` tables are used
     face_mask : (m,) bool paint target (default: every face)
     cell_labels : (m,) int cell of each face, for the per-cell and boundary-band reports
     film_keyframes : number of film snapshots over the trajectory (for the recording)
@@ -91,33 +88,27 @@ def simulate_paint(
     import time
 
     from .paint.deposition import DepositionSolver, thickness_arrays
-    from .paint.score import ScoreConfig, score
-    from .paint.spray_profiles import SprayConfig
+    from .paint.score import score
+    from .run_config import RunConfig
 
     def tick(name: str, frac: float) -> None:
         if progress is not None:
             progress(name, frac)
 
-    spray = SprayConfig.from_mapping(dict(spray_table or {}))
-    paint = dict(paint_table or {})
-    score_cfg = dict(score_table or {})
-    for key in ("target_thickness_um", "tolerance_fraction"):
-        if key in paint and key not in score_cfg:
-            score_cfg[key] = paint[key]
-    sc = ScoreConfig.from_mapping(score_cfg)
+    cfg = RunConfig() if config is None else config
+    if not isinstance(cfg, RunConfig):
+        raise InputError(f"simulate_paint needs a RunConfig, got {type(cfg).__name__}")
+    spray = cfg.spray
     timings: dict[str, float] = {}
 
     rep = None
     deposited = trajectory
     if use_robot:
-        from .sim.config import RobotConfig
-        from .config import from_mapping
         from .sim.replay import replay
 
         tick("robots", 0.0)
         t0 = time.perf_counter()
-        rcfg = from_mapping(RobotConfig, dict(robot_table or {}), section="robot")
-        rep = replay(surface, trajectory, rcfg)
+        rep = replay(surface, trajectory, cfg.robot)
         timings["replay"] = time.perf_counter() - t0
         deposited = rep.reached
         tick("robots", 1.0)
@@ -129,10 +120,10 @@ def simulate_paint(
     timings["deposit"] = time.perf_counter() - t0
     tick("film", 1.0)
 
-    doc = score(surface, result.thickness_um, target_thickness_um=sc.target_thickness_um,
-                tolerance_fraction=sc.tolerance_fraction, face_mask=face_mask, cell_labels=cell_labels,
+    doc = score(surface, result.thickness_um, target_thickness_um=cfg.paint.target_thickness_um,
+                tolerance_fraction=cfg.paint.tolerance_fraction, face_mask=face_mask, cell_labels=cell_labels,
                 trajectory=deposited, transfer_efficiency=result.transfer_efficiency,
-                pattern_radius_m=spray.pattern_radius_m, coverage_threshold=sc.coverage_threshold)
+                pattern_radius_m=spray.pattern_radius_m, coverage_threshold=cfg.score.coverage_threshold)
     doc["deposition"] = result.to_dict()
     if rep is not None:
         doc["robot"] = {k: rep.report[k] for k in ROBOT_SCORE_KEYS if k in rep.report}

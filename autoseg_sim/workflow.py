@@ -36,7 +36,7 @@ from .errors import InputError
 from .job import Job, RunDir
 
 SEGMENT_TABLES = ("geometric", "topological")
-PLAN_TABLES = ("geometric", "topological", "path", "plan", "spray", "paint")
+PLAN_TABLES = ("geometric", "topological", "plan", "spray", "paint")
 DEFAULT_STAGES = ("geometric", "topological")
 
 Progress = Callable[[str, float], None]
@@ -66,14 +66,11 @@ def scene_info(job: Job) -> dict[str, Any]:
 
 # --------------------------------------------------------------------- surface
 def paint_target_for(job: Job):
-    """The faces to be painted: every face of a generated scene; for a mesh scene, by default the
-    faces visible from outside (``[paint_target] mode`` overrides)."""
-    from .paint.paint_target import PaintTargetConfig, paint_target_from_config
+    """The faces to be painted (``[paint_target]``: a generated scene's default is every face, a mesh
+    scene's the faces visible from outside)."""
+    from .paint.paint_target import paint_target_from_config
 
-    table = job.table("paint_target")
-    if "mode" not in table:
-        table["mode"] = "all" if job.scene.panel_labels is not None else "visible"
-    return paint_target_from_config(job.surface, PaintTargetConfig.from_mapping(table))
+    return paint_target_from_config(job.surface, job.config.paint_target)
 
 
 def surface_step(job: Job, rd: RunDir, *, progress: Progress = _noop, picture: bool = True) -> dict[str, Any]:
@@ -143,7 +140,7 @@ def segment_step(job: Job, rd: RunDir, stages: Sequence[str] | None = None, *, p
             from .segmentation.result import Segmentation
 
             return Segmentation(seg.surface, tuple(seg.stage(n) for n in stages), seg.parameters)
-    config = SegmentConfig.from_tables({k: job.table(k) for k in SEGMENT_TABLES})
+    config = SegmentConfig({k: job.config.table(k) for k in SEGMENT_TABLES})
     seg = segment(job.surface, config, stages=list(stages), progress=progress)
     write_segmentation(job, rd, seg, fp)
     return seg
@@ -200,14 +197,12 @@ def plan_fingerprint(job: Job, planner: str) -> str:
 def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Progress = _noop,
               reuse: bool = True) -> PlannedRun:
     """The plan of ``job`` (from DIR when it matches, else segmented and planned)."""
-    from .paint.spray_profiles import SprayConfig
-    from .planning.plan import PlanConfig, plan
+    from dataclasses import replace
+
+    from .planning.plan import plan
     from .trajectory import Trajectory
 
-    table = job.table("plan")
-    if planner is not None:
-        table["planner"] = planner
-    config = PlanConfig.from_mapping(table)
+    config = job.config.plan if planner is None else replace(job.config.plan, planner=planner)
     fp = plan_fingerprint(job, config.planner)
     if reuse:
         doc = rd.matching_json("plan.json", fp)
@@ -226,13 +221,12 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
                     return PlannedRun(traj, seg, doc, geom)
                 except (OSError, ValueError, InputError):
                     pass
-    spray = SprayConfig.from_mapping(job.table("spray"))
-    target = job.table("paint").get("target_thickness_um")
     seg = None
     if config.planner == "hierarchical":
         seg = segment_step(job, rd, DEFAULT_STAGES, progress=progress, reuse=reuse)
     progress("plan", 0.0)
-    result = plan(job.surface, seg, config, spray_config=spray, target_thickness_um=target)
+    result = plan(job.surface, seg, config, spray_config=job.config.spray,
+                  target_thickness_um=job.config.paint.target_thickness_um)
     progress("plan", 1.0)
     doc = result.to_json()
     doc["fingerprint"] = fp
@@ -295,13 +289,11 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     Returns the score."""
     from .paint_simulation import simulate_paint
 
-    rec_cfg = _recording_config(job)
+    rec_cfg = job.config.recording
     planned = plan_step(job, rd, planner, progress=progress)
     pt = paint_target_for(job)
     labels = planned.cell_labels(job.surface)
-    sim = simulate_paint(job.surface, planned.trajectory, spray_table=job.table("spray"),
-                         score_table=job.table("score"), paint_table=job.table("paint"),
-                         robot_table=job.table("robot"), use_robot=use_robot, face_mask=pt.face_mask,
+    sim = simulate_paint(job.surface, planned.trajectory, job.config, use_robot=use_robot, face_mask=pt.face_mask,
                          cell_labels=labels, film_keyframes=rec_cfg.film_keyframes, progress=progress)
     doc = dict(sim.score)
     doc["planner"] = planned.planner
@@ -320,8 +312,6 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     if recording:
         progress("recording", 0.0)
         from .recording import write_recording
-        from .sim.config import RobotConfig
-        from .config import from_mapping
 
         scalars = {}
         tr = sim.trajectory
@@ -331,12 +321,13 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
             err = np.asarray(sim.replay.position_error_m, float) * 1e3
             scalars["ik/position_error_mm"] = (tr.time_s, err)
             scalars["ik/angle_error_deg"] = (tr.time_s, np.asarray(sim.replay.angle_error_deg, float))
-            robots = _robot_animations(job, sim.replay, from_mapping(RobotConfig, job.table("robot"), "robot"))
+            robots = _robot_animations(job, sim.replay, job.config.robot)
         write_recording(rd.file("recording.rrd"), surface=job.surface, segmentation=planned.segmentation,
                         passes=_pass_lines(planned.geometry), trajectory=tr,
                         film_time_s=sim.deposition.keyframe_time_s,
                         film_thickness_um=sim.deposition.keyframe_thickness_um, scalars=scalars, robots=robots,
-                        spray_cone=_cone(job), target_thickness_um=target, config=rec_cfg, name=job.scene.name)
+                        spray_cone=_cone(job), film_target=job.config.paint, face_mask=pt.face_mask,
+                        config=rec_cfg, name=job.scene.name)
         progress("recording", 1.0)
     if pictures:
         progress("pictures", 0.0)
@@ -353,15 +344,6 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     return doc
 
 
-def _recording_config(job: Job):
-    from .config import from_mapping
-    from .recording.config import RecordingConfig
-
-    return from_mapping(RecordingConfig, job.table("recording"), section="recording")
-
-
 def _cone(job: Job) -> tuple[float, float]:
-    from .paint.spray_profiles import SprayConfig
-
-    s = SprayConfig.from_mapping(job.table("spray"))
+    s = job.config.spray
     return (s.pattern_radius_m, s.standoff_m)

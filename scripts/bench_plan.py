@@ -70,17 +70,17 @@ def main(argv=None) -> int:
 
     from autoseg_sim.atomic_io import write_json
     from autoseg_sim.errors import AutosegError
-    from autoseg_sim.paint.spray_profiles import SprayConfig
-    from autoseg_sim.planning.plan import PlanConfig, plan
-    from autoseg_sim.scenes.registry import scene
+    from dataclasses import replace
+
+    from autoseg_sim.job import load_job
+    from autoseg_sim.planning.plan import plan
     from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
 
     t0 = time.perf_counter()
-    sc = scene("focus", resolution=args.resolution)
-    surface = sc.surface
+    job = load_job("focus", resolution=args.resolution)
+    surface, config = job.surface, job.config
     t_scene = time.perf_counter() - t0
-    tables = dict(sc.stage_config)
-    spray = SprayConfig.from_mapping(tables.get("spray", {}))
+    seg_config = SegmentConfig({"geometric": config.geometric, "topological": config.topological})
     out: dict = {
         "scene": "focus", "resolution_m": args.resolution, "faces": surface.n_faces,
         "vertices": surface.n_vertices, "scene_seconds": t_scene, "target_seconds": 60.0,
@@ -93,19 +93,19 @@ def main(argv=None) -> int:
         stages = ["geometric"] if args.stage == "geometric" else ["geometric", "topological"]
         t0 = time.perf_counter()
         try:
-            seg = segment(surface, SegmentConfig.from_tables(tables), stages=stages)
+            seg = segment(surface, seg_config, stages=stages)
             out["segmentation_stage"] = stages[-1]
         except AutosegError as exc:
             out["topological_error"] = str(exc)
-            seg = segment(surface, SegmentConfig.from_tables(tables), stages=["geometric"])
+            seg = segment(surface, seg_config, stages=["geometric"])
             out["segmentation_stage"] = "geometric"
         out["segment_seconds"] = time.perf_counter() - t0
         out["segment_cells"] = {s.name: s.n_cells for s in seg.stages}
     for name in planners:
-        cfg = PlanConfig.from_mapping({**tables.get("plan", {}), "planner": name})
+        cfg = replace(config.plan, planner=name)
         t0 = time.perf_counter()
-        res = plan(surface, seg if name == "hierarchical" else None, cfg, spray_config=spray,
-                   target_thickness_um=sc.paint.target_thickness_um)
+        res = plan(surface, seg if name == "hierarchical" else None, cfg, spray_config=config.spray,
+                   target_thickness_um=config.paint.target_thickness_um)
         dt = time.perf_counter() - t0
         out["planners"][name] = _summary(res, dt)
         out["planners"][name]["meets_target"] = dt < 60.0

@@ -37,6 +37,7 @@ from autoseg_sim.atomic_io import write_json  # noqa: E402
 from autoseg_sim.geometry import primitives as P  # noqa: E402
 from autoseg_sim.geometry.isocut import split_by_labels  # noqa: E402
 from autoseg_sim.geometry.surface import Surface  # noqa: E402
+from autoseg_sim.paint.film_target import FilmTarget  # noqa: E402
 from autoseg_sim.recording import (  # noqa: E402
     LinkShape, PassLines, Rail, RecordingConfig, RobotAnimation, write_recording)
 from autoseg_sim.segmentation.result import Segmentation, StageResult  # noqa: E402
@@ -141,7 +142,7 @@ def main() -> int:
     cfg = RecordingConfig(film_keyframes=args.keyframes)
     common = dict(surface=s, segmentation=seg, passes=passes, trajectory=traj,
                   scalars={"ik/error_mm": (traj.time_s, ik)}, robots=anim, spray_cone=(0.12, 0.2),
-                  target_thickness_um=45.0, config=cfg)
+                  film_target=FilmTarget(target_thickness_um=45.0), config=cfg)
     with tempfile.TemporaryDirectory() as d:
         full = Path(args.keep) if args.keep else Path(d) / "recording.rrd"
         t0 = time.perf_counter()

@@ -30,7 +30,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from autoseg_sim.atomic_io import write_json  # noqa: E402
-from autoseg_sim.config import from_mapping  # noqa: E402
 from autoseg_sim.errors import AutosegError  # noqa: E402
 from autoseg_sim.geometry.surface import Surface  # noqa: E402
 from autoseg_sim.sim.config import RobotConfig  # noqa: E402
@@ -117,7 +116,7 @@ def main(argv=None) -> int:
         try:
             sc = _focus(args.resolution)
             surface = sc.surface
-            cfg = from_mapping(RobotConfig, sc.stage_config.get("robot", {}), section="robot")
+            cfg = RobotConfig.from_mapping(sc.stage_config.get("robot", {}))
             if args.trajectory:
                 traj, source = Trajectory.load(args.trajectory), f"file {args.trajectory} on focus"
             else:

@@ -1,29 +1,56 @@
 import pytest
 
 from autoseg_sim.errors import InputError
-from autoseg_sim.job import RunDir, load_job, merge_tables
-
-
-def test_merge_tables_key_by_key():
-    base = {"plan": {"a": 1, "b": 2}, "spray": {"x": 1}}
-    out = merge_tables(base, {"plan": {"b": 3}, "robot": {"y": 2}})
-    assert out == {"plan": {"a": 1, "b": 3}, "spray": {"x": 1}, "robot": {"y": 2}}
-    assert base["plan"]["b"] == 2
+from autoseg_sim.job import RunDir, load_job
 
 
 def test_config_file_overrides_scene_and_fingerprint_follows(tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text("[plan]\nstandoff_m = 0.25\n")
+    cfg.write_text("[plan]\nspacing_m = 0.09\n[spray]\nstandoff_m = 0.25\n")
     a = load_job("sphere_cap", resolution=0.08)
     b = load_job("sphere_cap", resolution=0.08, config_path=cfg)
-    assert b.table("plan")["standoff_m"] == 0.25
+    assert b.config.spray.standoff_m == 0.25 and b.config.plan.spacing_m == 0.09
+    # the scene's own keys stay where the config file does not override them
+    assert b.config.plan.geodesic_curvature_limit_per_m == a.config.plan.geodesic_curvature_limit_per_m == 2.0
     assert a.surface_fingerprint == b.surface_fingerprint
     assert a.fingerprint("geometric") == b.fingerprint("geometric")
     assert a.fingerprint("plan") != b.fingerprint("plan")
 
 
+def test_explicit_defaults_give_the_same_fingerprint(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[plan]\npath_smoothing_m = 0.02\n")
+    a = load_job("sphere_cap", resolution=0.08)
+    b = load_job("sphere_cap", resolution=0.08, config_path=cfg)
+    assert a.fingerprint("plan", "spray") == b.fingerprint("plan", "spray")
+
+
+def test_surface_table_of_a_config_file_sets_the_resolution(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[surface]\nresolution_m = 0.1\n")
+    job = load_job("sphere_cap", config_path=cfg)
+    assert job.scene.resolution_m == 0.1 and job.config.surface.resolution_m == 0.1
+    # --resolution wins over the config file
+    assert load_job("sphere_cap", resolution=0.08, config_path=cfg).scene.resolution_m == 0.08
+    cfg.write_text('[surface]\ngenerator = "focus"\n')
+    with pytest.raises(InputError, match="chosen by SCENE_OR_MESH"):
+        load_job("sphere_cap", config_path=cfg)
+
+
+def test_a_mapping_of_tables_configures_a_job_from_python():
+    job = load_job("sphere_cap", resolution=0.1, config_path={"paint": {"target_thickness_um": 15.0}})
+    assert job.config.paint.target_thickness_um == 15.0 and job.config_path is None
+
+
 @pytest.mark.parametrize("text,msg", [("[bogus]\nx = 1\n", "unknown table"), ("plan = 3\n", "must be a table"),
-                                      ("[plan\n", "not valid TOML")])
+                                      ("[plan\n", "not valid TOML"),
+                                      ("[plam]\nx = 1\n", r"unknown table \[plam\] \(did you mean \[plan\]\?\)"),
+                                      ("[plan]\nspacing = 1\n", "did you mean 'spacing_m'"),
+                                      ("[plan]\nstandoff_m = 0.2\n", r"moved to \[spray\] standoff_m"),
+                                      ("[score]\ntarget_thickness_um = 20\n", r"moved to \[paint\]"),
+                                      ("[plan]\nspacing_m = nan\n", "spacing_m = nan: not a finite number"),
+                                      ("[plan]\nspacing_m = -1\n", r"out of range; allowed: a number in \(0, 5\] m"),
+                                      ("[plan]\nspacing_m = 'x'\n", "wrong type")])
 def test_bad_config_file(tmp_path, text, msg):
     cfg = tmp_path / "c.toml"
     cfg.write_text(text)

@@ -33,13 +33,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def build_report(job) -> dict:
     """The surface report of a job, with its paint target and fingerprint."""
-    from ..paint.paint_target import PaintTargetConfig, paint_target_from_config
+    from ..paint.paint_target import paint_target_from_config
     from ..surface_report import surface_report
 
-    table = job.table("paint_target")
-    if "mode" not in table:  # generated scenes: every face; meshes: what is visible from outside
-        table["mode"] = "all" if job.scene.panel_labels is not None else "visible"
-    pt = paint_target_from_config(job.surface, PaintTargetConfig.from_mapping(table))
+    pt = paint_target_from_config(job.surface, job.config.paint_target)
     report = surface_report(job.surface, scene=job.scene, paint_target=pt)
     report["fingerprint"] = job.surface_fingerprint
     return report, pt

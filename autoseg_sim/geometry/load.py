@@ -38,14 +38,10 @@ import numpy as np
 from ..errors import InputError
 from .repair import RepairConfig, RepairReport, _check_arrays, repair_mesh
 from .surface import Surface
+from .units import UNIT_NAMES, UNITS, unit_scale
 
 #: File extensions read, and the trimesh file type of each.
 SUPPORTED_FORMATS = {".obj": "obj", ".stl": "stl", ".ply": "ply", ".off": "off", ".glb": "glb", ".gltf": "gltf"}
-
-#: Length units accepted by ``load_surface``: metres per unit.
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
-
-UNIT_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "in": "inches", "ft": "feet"}
 
 #: A surface whose largest extent (after scaling) is above this is refused as being in the wrong unit.
 MAX_EXTENT_M = 50.0
@@ -55,18 +51,6 @@ MIN_EXTENT_M = 1e-3
 
 #: The unit hint picks the unit that makes the largest extent closest (in ratio) to this size (a car body).
 REFERENCE_SIZE_M = 4.0
-
-
-def unit_scale(units: str) -> float:
-    """Metres per unit for ``units`` in ``UNITS``; anything else is an ``InputError`` listing them.
-
-    >>> unit_scale("mm")
-    0.001
-    """
-    key = str(units).strip().lower() if isinstance(units, str) else units
-    if key not in UNITS:
-        raise InputError(f"unknown unit {units!r} (allowed: {', '.join(UNITS)})")
-    return UNITS[key]
 
 
 def _first_line(exc: BaseException) -> str:

@@ -56,7 +56,7 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from .surface import Surface
 from ..arrayops import sorted_unique
-from ..config import validate_fields
+from ..config import ConfigTable
 
 #: A face is degenerate when twice its area is at most this times its longest edge squared
 #: (its height is below 1e-12 of its longest edge: collinear to rounding error).
@@ -74,8 +74,8 @@ MAX_REFINE_ROUNDS = 2000
 
 # ---------------------------------------------------------------- configuration
 @dataclass(frozen=True)
-class RepairConfig:
-    """Options of ``repair_mesh`` (filled from a TOML ``[repair]`` table by ``config.from_mapping``).
+class RepairConfig(ConfigTable):
+    """Options of ``repair_mesh`` (a ``ConfigTable``: every field is checked).
 
     Attributes
     ----------
@@ -95,15 +95,20 @@ class RepairConfig:
         Turn closed orientable components so that their signed volume is positive.
     """
 
-    merge_tolerance: float = field(default=1e-6, metadata={"min": 0.0, "max": 1e-2})
-    min_component_area_fraction: float = field(default=1e-4, metadata={"min": 0.0, "max": 0.5})
-    target_edge_length_m: float | None = field(default=None, metadata={"gt": 0.0, "unit": "m"})
-    refine: bool = True
-    max_refined_faces: int = field(default=4_000_000, metadata={"min": 1})
-    orient_outward: bool = True
+    section = "repair"
 
-    def __post_init__(self):
-        validate_fields(self, "repair")
+    merge_tolerance: float = field(default=1e-6, metadata={
+        "min": 0.0, "max": 1e-2, "doc": "vertices closer than this fraction of the bounding-box diagonal merge"})
+    min_component_area_fraction: float = field(default=1e-4, metadata={
+        "min": 0.0, "max": 0.5, "doc": "components with less than this share of the area are dropped"})
+    target_edge_length_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "unit": "m", "doc": "edges longer than this are split",
+        "computed": "1/100 of the bounding-box diagonal"})
+    refine: bool = field(default=True, metadata={"doc": "split long edges at all"})
+    max_refined_faces: int = field(default=4_000_000, metadata={
+        "min": 1, "doc": "refinement stops before the face count would exceed this"})
+    orient_outward: bool = field(default=True, metadata={
+        "doc": "turn closed orientable components so that their signed volume is positive"})
 
 
 # ----------------------------------------------------------------------- report

@@ -30,7 +30,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import from_mapping
+from ..config import ConfigTable
 from ..errors import InputError
 from ..geometry.surface import Surface
 from .raycast import RayCaster
@@ -39,8 +39,8 @@ MODES = ("all", "visible")
 
 
 @dataclass(frozen=True)
-class PaintTargetConfig:
-    """The ``[paint_target]`` table.
+class PaintTargetConfig(ConfigTable):
+    """The ``[paint_target]`` table: which faces of the surface are to be painted.
 
     mode : ``"visible"`` (faces seen from outside) or ``"all"`` (default ``"visible"``; generated
         scenes pass ``"all"``)
@@ -51,15 +51,20 @@ class PaintTargetConfig:
     max_view_angle_deg : largest angle between a face normal and the view that counts (default 80)
     """
 
-    mode: str = field(default="visible", metadata={"choices": MODES})
-    views: int = field(default=96, metadata={"min": 1, "max": 100000})
-    distance_factor: float = field(default=2.0, metadata={"gt": 1.0, "max": 100.0})
-    two_sided: bool = False
-    max_view_angle_deg: float = field(default=80.0, metadata={"gt": 0.0, "max": 90.0})
+    section = "paint_target"
 
-    @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None) -> "PaintTargetConfig":
-        return from_mapping(cls, table, section="paint_target")
+    mode: str = field(default="visible", metadata={
+        "choices": MODES, "doc": "visible: the faces seen from outside the body; all: every face (built-in "
+                                 "generated scenes use all)"})
+    views: int = field(default=96, metadata={
+        "min": 1, "max": 100000, "doc": "viewpoints on the sphere around the body (96: about 21 degrees apart)"})
+    distance_factor: float = field(default=2.0, metadata={
+        "gt": 1.0, "max": 100.0, "doc": "radius of the viewpoint sphere in bounding-sphere radii"})
+    two_sided: bool = field(default=False, metadata={
+        "doc": "a face also counts when its back is seen (exports with unreliable winding)"})
+    max_view_angle_deg: float = field(default=80.0, metadata={
+        "gt": 0.0, "max": 90.0, "unit": "deg", "doc": "largest angle between a face normal and a view that "
+                                                      "counts (a face seen edge-on cannot be painted)"})
 
 
 @dataclass(frozen=True)

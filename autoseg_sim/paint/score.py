@@ -43,29 +43,22 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import from_mapping
+from ..config import ConfigTable
 from ..errors import InputError
 from ..geometry.surface import Surface
 from ..trajectory import Trajectory
 from ..arrayops import lex_less
 
 @dataclass(frozen=True)
-class ScoreConfig:
-    """The ``[score]`` table.
+class ScoreConfig(ConfigTable):
+    """The ``[score]`` table: how the film is scored (the target film and its tolerance are the
+    ``[paint]`` table, ``paint.film_target.FilmTarget``)."""
 
-    target_thickness_um : target dry film, um (default 45: a clearcoat, NOTES.md gives 40-50 um,
-        matching ``SprayConfig``'s clearcoat defaults)
-    tolerance_fraction : half width of the in-spec band (default 0.1: NOTES.md, about +-10 %)
-    coverage_threshold : share of the target that counts as covered (default 0.5, issue 6)
-    """
+    section = "score"
 
-    target_thickness_um: float = field(default=45.0, metadata={"gt": 0.0, "max": 10000.0, "unit": "um"})
-    tolerance_fraction: float = field(default=0.1, metadata={"gt": 0.0, "lt": 1.0})
-    coverage_threshold: float = field(default=0.5, metadata={"gt": 0.0, "max": 1.0})
-
-    @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None) -> "ScoreConfig":
-        return from_mapping(cls, table, section="score")
+    coverage_threshold: float = field(default=0.5, metadata={
+        "gt": 0.0, "max": 1.0,
+        "doc": "share of the target film from which an area counts as covered (coverage_fraction)"})
 
 
 STAT_KEYS = ("mean_um", "std_um", "cv", "min_um", "p05_um", "p95_um", "max_um", "in_spec_fraction",
@@ -111,6 +104,42 @@ def film_statistics(face_values_um: np.ndarray, face_areas: np.ndarray, target_u
         "area_m2": area,
         "faces": int(len(v)),
     }
+
+
+def face_values_um(surface: Surface, thickness_um: np.ndarray) -> np.ndarray:
+    """(..., m) film of each face: the mean of its three vertex values (the mean of the linear film
+    over the face), for one film ``(n,)`` or frames ``(K, n)``."""
+    t = np.asarray(thickness_um, dtype=np.float64)
+    return t[..., surface.faces].mean(axis=-1)
+
+
+def film_series(surface: Surface, frames_um: np.ndarray, target_thickness_um: float, tolerance_fraction: float,
+                face_mask: np.ndarray | None = None, coverage_threshold: float = 0.5) -> dict[str, np.ndarray]:
+    """``film_statistics`` of every film frame, as arrays: ``{key: (K,)}`` for the keys of
+    ``STAT_KEYS`` (``None`` values become NaN).  The score of the last frame is ``score.json``'s:
+    the recording and the score use this one definition.  Faces with a non-finite value are
+    left out of their frame.
+
+    Example
+    -------
+    >>> V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    >>> s = Surface(V, [[0, 1, 2], [0, 2, 3]])
+    >>> st = film_series(s, np.array([[40.0] * 4, [30.0, 30.0, 45.0, 60.0]]), 40.0, 0.1)
+    >>> st["mean_um"].tolist(), st["in_spec_fraction"].tolist()
+    ([40.0, 40.0], [1.0, 0.0])
+    """
+    X = np.atleast_2d(np.asarray(frames_um, dtype=np.float64))
+    if X.shape[1] != surface.n_vertices:
+        raise InputError(f"film frames must have one value per vertex ({surface.n_vertices}), got {X.shape}")
+    mask = np.ones(surface.n_faces, bool) if face_mask is None else np.asarray(face_mask, bool)
+    areas = surface.face_areas
+    out = {k: np.full(len(X), np.nan) for k in STAT_KEYS}
+    for i, fv in enumerate(face_values_um(surface, X)):
+        sel = mask & np.isfinite(fv)
+        st = film_statistics(fv[sel], areas[sel], target_thickness_um, tolerance_fraction, coverage_threshold)
+        for k in STAT_KEYS:
+            out[k][i] = np.nan if st[k] is None else st[k]
+    return out
 
 
 def cell_boundary_segments(surface: Surface, cell_labels: np.ndarray) -> np.ndarray:
@@ -247,7 +276,7 @@ def score(
     if pattern_radius_m is not None and not (math.isfinite(pattern_radius_m) and pattern_radius_m > 0):
         raise InputError(f"pattern_radius_m must be > 0, got {pattern_radius_m!r}")
 
-    face_v = t[surface.faces].mean(axis=1)
+    face_v = face_values_um(surface, t)
     areas = surface.face_areas
     idx = np.flatnonzero(mask)
     overall = film_statistics(face_v[idx], areas[idx], target, tol, coverage_threshold)

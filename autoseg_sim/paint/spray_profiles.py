@@ -52,7 +52,7 @@ import numpy as np
 from scipy.special import beta as beta_fn
 from scipy.special import erf
 
-from ..config import from_mapping
+from ..config import ConfigTable
 from ..errors import InputError
 
 #: Gauss-Legendre nodes used by the generic quadratures (radial normalisation, line integrals).
@@ -284,7 +284,7 @@ PROFILES = ("ring", "gaussian", "beta")
 
 
 @dataclass(frozen=True)
-class SprayConfig:
+class SprayConfig(ConfigTable):
     """The ``[spray]`` table: the bell, the paint and the flux profile.
 
     Defaults and where they come from (SI units unless the name says otherwise):
@@ -320,44 +320,32 @@ class SprayConfig:
     ('beta', 135.0)
     """
 
-    profile: str = field(default="ring", metadata={"choices": PROFILES})
-    flow_rate_cm3_min: float = field(default=300.0, metadata={"gt": 0.0, "max": 5000.0, "unit": "cm^3/min"})
-    solids_fraction: float = field(default=0.45, metadata={"gt": 0.0, "max": 1.0})
-    pattern_radius_m: float = field(default=0.15, metadata={"gt": 0.0, "max": 2.0, "unit": "m"})
-    standoff_m: float = field(default=0.2, metadata={"gt": 0.0, "max": 2.0, "unit": "m"})
-    gaussian_sigma_fraction: float = field(default=0.3, metadata={"gt": 0.0, "max": 1.0})
-    beta_exponent: float = field(default=2.0, metadata={"min": 1.0, "max": 50.0})
-    ring_radius_fraction: float = field(default=0.4, metadata={"min": 0.0, "lt": 1.0})
-    ring_width_fraction: float = field(default=0.2, metadata={"gt": 0.0, "max": 1.0})
+    section = "spray"
 
-    def __post_init__(self):
-        self.validate()
-
-    def validate(self) -> None:
-        """Check every field (also when built directly, not through ``from_mapping``)."""
-        checks = [
-            (self.profile in PROFILES, "profile", f"must be one of {', '.join(PROFILES)}"),
-            (_pos(self.flow_rate_cm3_min) and self.flow_rate_cm3_min <= 5000, "flow_rate_cm3_min",
-             "must be > 0 and <= 5000"),
-            (_pos(self.solids_fraction) and self.solids_fraction <= 1, "solids_fraction", "must be in (0, 1]"),
-            (_pos(self.pattern_radius_m) and self.pattern_radius_m <= 2, "pattern_radius_m", "must be in (0, 2]"),
-            (_pos(self.standoff_m) and self.standoff_m <= 2, "standoff_m", "must be in (0, 2]"),
-            (_pos(self.gaussian_sigma_fraction) and self.gaussian_sigma_fraction <= 1, "gaussian_sigma_fraction",
-             "must be in (0, 1]"),
-            (_num(self.beta_exponent) and 1 <= self.beta_exponent <= 50, "beta_exponent", "must be in [1, 50]"),
-            (_num(self.ring_radius_fraction) and 0 <= self.ring_radius_fraction < 1, "ring_radius_fraction",
-             "must be in [0, 1)"),
-            (_pos(self.ring_width_fraction) and self.ring_width_fraction <= 1, "ring_width_fraction",
-             "must be in (0, 1]"),
-        ]
-        for ok, key, msg in checks:
-            if not ok:
-                raise InputError(f"config [spray] {key} = {getattr(self, key)!r}: {msg}")
-
-    @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None) -> "SprayConfig":
-        """Build from a TOML ``[spray]`` table; bad keys or values raise ``InputError``."""
-        return from_mapping(cls, table, section="spray")
+    profile: str = field(default="ring", metadata={
+        "choices": PROFILES, "doc": "flux profile on the reference plane: ring (rotating bell with shaping "
+                                    "air, Conner et al. 2005), gaussian or beta (Balkan and Arikan)"})
+    flow_rate_cm3_min: float = field(default=300.0, metadata={
+        "gt": 0.0, "max": 5000.0, "unit": "cm^3/min",
+        "doc": "nominal wet paint flow (Ray and Henshaw 2018 ran a clearcoat bell at 100-300 cm^3/min)"})
+    solids_fraction: float = field(default=0.45, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "volume solids of the wet paint (automotive clearcoats: about 0.4-0.55)"})
+    pattern_radius_m: float = field(default=0.15, metadata={
+        "gt": 0.0, "max": 2.0, "unit": "m",
+        "doc": "cut-off radius of the pattern on the reference plane (a 300 mm shaped bell pattern)"})
+    standoff_m: float = field(default=0.2, metadata={
+        "gt": 0.0, "max": 2.0, "unit": "m",
+        "doc": "bell-to-surface distance: the reference plane of the pattern and the standoff the passes "
+               "are planned at (bells: 150-250 mm)"})
+    gaussian_sigma_fraction: float = field(default=0.3, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "gaussian profile: sigma over the pattern radius (cut-off at 3.33 sigma)"})
+    beta_exponent: float = field(default=2.0, metadata={
+        "min": 1.0, "max": 50.0, "doc": "beta profile: the Balkan-Arikan exponent (2: paraboloid)"})
+    ring_radius_fraction: float = field(default=0.4, metadata={
+        "min": 0.0, "lt": 1.0, "doc": "ring profile: ring radius over the pattern radius"})
+    ring_width_fraction: float = field(default=0.2, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "ring profile: ring width (Gaussian sigma across the ring) over the "
+                                      "pattern radius"})
 
     @property
     def flux_m3_s(self) -> float:
@@ -377,14 +365,6 @@ class SprayConfig:
     def make_profile(self) -> SprayProfile:
         """The profile this configuration describes (cached per configuration)."""
         return _make_profile(self)
-
-
-def _num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _pos(v) -> bool:
-    return _num(v) and v > 0
 
 
 @lru_cache(maxsize=64)

@@ -18,8 +18,8 @@ form.  Spacing and speed default to the spray model's
 ``paint.uniform_spacing`` (the spacing giving the most uniform film on a
 plane and the speed giving the target mean thickness) for the given
 ``SprayConfig`` (default ``SprayConfig()``) and target thickness (default
-45 um, the clearcoat that ``SprayConfig``'s defaults describe); the standoff
-defaults to the spray model's reference standoff.
+``FilmTarget()``'s 40 um clearcoat); the standoff is the spray model's
+reference standoff (``[spray] standoff_m``).
 
 Pass speeds (``PlanConfig.pass_speed``).  At the planned speed a pass lays
 the film of a plane raster over its length times the spacing.  Passes whose
@@ -41,22 +41,22 @@ Example
 >>> from autoseg_sim.planning.path_stage import single_cell_segmentation
 >>> s = Surface(*plane(1.0, 0.6, edge_length=0.05))
 >>> seg = single_cell_segmentation(s, height=s.vertices[:, 1])     # passes along x
->>> r = plan(s, seg, PlanConfig(spacing_m=0.2, speed_m_s=1.0, standoff_m=0.2))
+>>> r = plan(s, seg, PlanConfig(spacing_m=0.2, speed_m_s=1.0))
 >>> len(r.passes), r.segmentation.stage_names, bool(r.trajectory.speed_m_s.max() <= 1.0 + 1e-9)
 (3, ('topological', 'path'), True)
 >>> PlanConfig(spacing_m=-1.0)
 Traceback (most recent call last):
 ...
-autoseg_sim.errors.InputError: config [plan] spacing_m = -1.0: must be > 0.0
+autoseg_sim.errors.InputError: config [plan] spacing_m = -1.0: out of range; allowed: a number in (0, 5] m
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import from_mapping, to_mapping, validate_fields
+from ..config import ConfigTable
 from ..errors import InputError
 from ..geometry.surface import Surface
 from ..segmentation.result import Segmentation
@@ -66,81 +66,73 @@ from .offset_passes import Pass, covered_faces
 
 PLANNERS = ("hierarchical", "raster")
 PASS_SPEEDS = ("area", "constant")
-#: Target dry film (um) used for the default spacing and speed when none is given.
-DEFAULT_TARGET_THICKNESS_UM = 45.0
 
 
 @dataclass(frozen=True)
-class PlanConfig:
-    """The ``[plan]`` table.  Lengths in metres, speeds in m/s, curvature in 1/m.
+class PlanConfig(ConfigTable):
+    """The ``[plan]`` table: the planner, the spacing and speed of the passes, and the moves between them.
 
-    planner : ``"hierarchical"`` (paper, section V) or ``"raster"`` (plane slicer baseline)
-    spacing_m : pass spacing; None = the spray model's uniform spacing
-    speed_m_s : speed along passes; None = the spray model's speed for the target thickness
-    speed_reference : ``"surface"`` (default): ``speed_m_s`` is the speed of the pass point on the
-        surface (the centre of the spray pattern), so the bell moves faster over convex panels and
-        slower over concave ones and the film matches the plane's; ``"tool"``: the bell (TCP) moves
-        at ``speed_m_s``
-    standoff_m : bell-to-surface distance along the normal; None = the spray model's standoff (0.2 m)
-    overshoot_m : extension of each pass beyond the cell edge, spray off, pass speed (default 0.1 m,
-        about the pattern radius of the default bell, so the bell is past the edge when it turns)
-    geodesic_curvature_limit_per_m : largest |average geodesic curvature| of a pass before the cell
-        is split (default 0.5 1/m: passes turn on average no tighter than a 2 m radius)
-    sample_step_m : point spacing along passes (None = spacing / 5)
-    min_pass_length_m : passes shorter than this never trigger a split (None = one spacing)
-    retract_m : air moves retract this far against the spray axis first (default 0.15 m)
-    clearance_m : turns, overshoots and air moves keep this far from the surface (None = standoff / 2)
-    air_speed_m_s : speed of air moves (None = the pass speed)
-    turn_max_m : passes whose ends are further apart are joined by an air move, not a turn
-        (None = 2 x spacing + 2 x overshoot)
-    max_cells_per_cell : at most this many path cells per topological cell (default 64)
-    pass_speed : ``"area"``: each pass moves at ``speed_m_s`` times its ``area_speed_factors`` factor,
-        so that it lays the paint of the cell area nearest to it (module doc); ``"constant"``: every
-        pass at ``speed_m_s``; None (default) = ``"area"`` for the hierarchical planner, ``"constant"``
-        for the raster baseline (the plain plane slicer)
-    max_speed_m_s : the fastest a pass may be painted under ``pass_speed = "area"`` (default 1.5 m/s,
-        the top of the 0.6-1.5 m/s robot TCP speeds of NOTES.md)
-    path_smoothing_m : the tool path along each pass is the pass smoothed with a Gaussian of this
-        standard deviation over the arc length (``tool_poses.smooth_pass``; default 0.02 m, 0 = off):
-        iso-lines on a mesh carry mesh-scale kinks that make a robot slow down at paint speed
+    Lengths in metres, speeds in m/s, curvature in 1/m.
+
+    The standoff is the spray model's (``[spray] standoff_m``) and the target film the
+    ``[paint]`` table's: each quantity has one definition.  Every option is described in
+    its field's ``doc`` (``autoseg-sim config --defaults`` prints them all).
     """
 
-    planner: str = field(default="hierarchical", metadata={"choices": PLANNERS})
-    spacing_m: float | None = field(default=None, metadata={"gt": 0.0, "max": 5.0, "unit": "m"})
-    speed_m_s: float | None = field(default=None, metadata={"gt": 0.0, "max": 10.0, "unit": "m/s"})
-    speed_reference: str = field(default="surface", metadata={"choices": ("surface", "tool")})
-    standoff_m: float | None = field(default=None, metadata={"gt": 0.0, "max": 2.0, "unit": "m"})
-    overshoot_m: float = field(default=0.1, metadata={"min": 0.0, "max": 2.0, "unit": "m"})
-    geodesic_curvature_limit_per_m: float = field(default=0.5, metadata={"gt": 0.0, "max": 1e6, "unit": "1/m"})
-    sample_step_m: float | None = field(default=None, metadata={"gt": 0.0, "max": 1.0, "unit": "m"})
-    min_pass_length_m: float | None = field(default=None, metadata={"min": 0.0, "max": 100.0, "unit": "m"})
-    retract_m: float = field(default=0.15, metadata={"gt": 0.0, "max": 5.0, "unit": "m"})
-    clearance_m: float | None = field(default=None, metadata={"gt": 0.0, "max": 5.0, "unit": "m"})
-    air_speed_m_s: float | None = field(default=None, metadata={"gt": 0.0, "max": 10.0, "unit": "m/s"})
-    turn_max_m: float | None = field(default=None, metadata={"gt": 0.0, "max": 100.0, "unit": "m"})
-    max_cells_per_cell: int = field(default=64, metadata={"min": 1, "max": 100000})
-    pass_speed: str | None = field(default=None, metadata={"choices": PASS_SPEEDS})
-    max_speed_m_s: float = field(default=1.5, metadata={"gt": 0.0, "max": 10.0, "unit": "m/s"})
-    path_smoothing_m: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0, "unit": "m"})
+    section = "plan"
 
-    def __post_init__(self):
-        self.validate()
-
-    def validate(self) -> None:
-        """Check every field against its metadata (also when built directly, not via ``from_mapping``)."""
-        for f in fields(self):
-            v = getattr(self, f.name)
-            numeric = isinstance(v, (int, float)) and not isinstance(v, bool)
-            if v is not None and "choices" not in f.metadata and not numeric:
-                raise InputError(f"config [plan] {f.name} = {v!r}: must be a number")
-        validate_fields(self, "plan")
-        if not float(self.max_cells_per_cell).is_integer():
-            raise InputError(f"config [plan] max_cells_per_cell = {self.max_cells_per_cell!r}: must be an integer")
-
-    @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None) -> "PlanConfig":
-        """From the ``[plan]`` TOML table (unknown keys and bad values raise ``InputError``)."""
-        return from_mapping(cls, table, section="plan")
+    planner: str = field(default="hierarchical", metadata={
+        "choices": PLANNERS, "doc": "hierarchical (the paper's segmentation and offset passes) or raster "
+                                   "(parallel plane slices over the whole body, the baseline)"})
+    spacing_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 5.0, "unit": "m", "doc": "distance between neighbouring passes",
+        "computed": "the spray model's uniform spacing: the widest spacing whose film on a plane is as "
+                    "uniform as the profile allows (paint.uniform_spacing)"})
+    speed_m_s: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 10.0, "unit": "m/s", "doc": "nominal speed along passes",
+        "computed": "flow x solids / (spacing x target film): the speed that lays the [paint] target film"})
+    speed_reference: str = field(default="surface", metadata={
+        "choices": ("surface", "tool"),
+        "doc": "surface: speed_m_s is the speed of the pattern centre on the surface (the bell moves faster "
+               "over convex panels, so the film matches the plane's); tool: the bell moves at speed_m_s"})
+    overshoot_m: float = field(default=0.1, metadata={
+        "min": 0.0, "max": 2.0, "unit": "m",
+        "doc": "extension of each pass beyond its cell, spray off, at pass speed (about the pattern radius, "
+               "so the bell is past the edge when it turns)"})
+    geodesic_curvature_limit_per_m: float = field(default=0.5, metadata={
+        "gt": 0.0, "max": 1e6, "unit": "1/m",
+        "doc": "largest |average geodesic curvature| of a pass before its cell is split (0.5: passes turn "
+               "no tighter than a 2 m radius on average)"})
+    sample_step_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 1.0, "unit": "m", "doc": "point spacing along passes", "computed": "spacing / 5"})
+    min_pass_length_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 100.0, "unit": "m", "doc": "passes shorter than this never cause a split",
+        "computed": "one spacing"})
+    retract_m: float = field(default=0.15, metadata={
+        "gt": 0.0, "max": 5.0, "unit": "m", "doc": "air moves first retract this far against the spray axis"})
+    clearance_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 5.0, "unit": "m", "doc": "turns, overshoots and air moves keep this far from the "
+                                                  "surface", "computed": "half the standoff"})
+    air_speed_m_s: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 10.0, "unit": "m/s", "doc": "speed of air moves", "computed": "the pass speed"})
+    turn_max_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 100.0, "unit": "m",
+        "doc": "pass ends further apart than this are joined by an air move, not a turn",
+        "computed": "2 x spacing + 2 x overshoot"})
+    max_cells_per_cell: int = field(default=64, metadata={
+        "min": 1, "max": 100000, "doc": "at most this many path cells per topological cell"})
+    pass_speed: str | None = field(default=None, metadata={
+        "choices": PASS_SPEEDS,
+        "doc": "area: each pass moves faster by the share of its cell it does not own, so a cell gets the "
+               "paint of its area; constant: every pass at speed_m_s",
+        "computed": "area for the hierarchical planner, constant for the raster"})
+    max_speed_m_s: float = field(default=1.5, metadata={
+        "gt": 0.0, "max": 10.0, "unit": "m/s",
+        "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})
+    path_smoothing_m: float = field(default=0.02, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m",
+        "doc": "the tool path along each pass is smoothed with a Gaussian of this standard deviation over "
+               "its arc length (0: off): iso-lines on a mesh carry mesh-scale kinks that slow a robot down"})
 
 
 @dataclass(frozen=True)
@@ -182,29 +174,32 @@ class PlanResult:
 
 def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_um: float | None = None,
                        ) -> dict[str, Any]:
-    """Spacing, speed and standoff with the spray model's defaults filled in (see module doc)."""
-    spacing, speed, standoff = config.spacing_m, config.speed_m_s, config.standoff_m
-    source = {"spacing_m": "config", "speed_m_s": "config", "standoff_m": "config"}
+    """Spacing, speed and standoff with the spray model's defaults filled in (see module doc).
+
+    ``spray_config`` : ``SprayConfig`` (default ``SprayConfig()``): the standoff and, when the
+    spacing or speed is not given, the spray model that sets them; ``target_thickness_um`` : the
+    film the speed lays (default ``FilmTarget()``'s, 40 um).
+    """
+    from ..paint.film_target import FilmTarget
+    from ..paint.spray_profiles import SprayConfig
+
+    sc = spray_config if spray_config is not None else SprayConfig()
+    spacing, speed, standoff = config.spacing_m, config.speed_m_s, float(sc.standoff_m)
+    source = {"spacing_m": "config", "speed_m_s": "config", "standoff_m": "spray"}
     extra: dict[str, Any] = {}
-    if spacing is None or speed is None or standoff is None:
-        from ..paint.spray_profiles import SprayConfig
+    if spacing is None or speed is None:
         from ..paint.uniform_spacing import uniform_spacing
 
-        sc = spray_config if spray_config is not None else SprayConfig()
-        if standoff is None:
-            standoff = float(sc.standoff_m)
-            source["standoff_m"] = "spray model"
-        if spacing is None or speed is None:
-            target = float(target_thickness_um) if target_thickness_um is not None else DEFAULT_TARGET_THICKNESS_UM
-            u = uniform_spacing(sc, target)
-            extra = {"target_thickness_um": target, "uniform_spacing_cv": float(u.cv),
-                     "uniform_spacing_feasible": bool(u.feasible), "uniform_spacing_message": u.message}
-            if spacing is None:
-                spacing = float(u.spacing_m)
-                source["spacing_m"] = "uniform_spacing"
-            if speed is None:
-                speed = float(u.speed_m_s)
-                source["speed_m_s"] = "uniform_spacing"
+        target = float(target_thickness_um) if target_thickness_um is not None else FilmTarget().target_thickness_um
+        u = uniform_spacing(sc, target)
+        extra = {"target_thickness_um": target, "uniform_spacing_cv": float(u.cv),
+                 "uniform_spacing_feasible": bool(u.feasible), "uniform_spacing_message": u.message}
+        if spacing is None:
+            spacing = float(u.spacing_m)
+            source["spacing_m"] = "uniform_spacing"
+        if speed is None:
+            speed = float(u.speed_m_s)
+            source["speed_m_s"] = "uniform_spacing"
     p = {
         "planner": config.planner,
         "spacing_m": float(spacing),
@@ -326,8 +321,8 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         cells and ``height`` fields); None runs ``segment(surface)`` with default settings.  Not
         used by the raster planner.
     config : ``PlanConfig`` or a ``[plan]`` table
-    spray_config : ``paint.spray_profiles.SprayConfig`` for the default spacing, speed, standoff
-    target_thickness_um : target dry film for the default speed (default 45 um)
+    spray_config : ``paint.spray_profiles.SprayConfig``: the standoff, and the default spacing and speed
+    target_thickness_um : target dry film for the default speed (default ``FilmTarget()``'s, 40 um)
 
     Raises
     ------

@@ -1,6 +1,6 @@
 """The ``[recording]`` table: what goes into ``DIR/recording.rrd`` and how the film is coloured.
 
-``RecordingConfig`` is a frozen dataclass filled by ``autoseg_sim.config.from_mapping``
+``RecordingConfig`` is a frozen ``ConfigTable``
 (unknown keys, wrong types and out-of-range values raise ``InputError``).  This module
 does not import rerun, so a run can read and check its configuration without it.
 
@@ -15,14 +15,14 @@ ends at the largest final thickness (stated in the recording's summary).
 
 Example
 -------
->>> from autoseg_sim.config import from_mapping
->>> cfg = from_mapping(RecordingConfig, {"film_keyframes": 10}, section="recording")
+>>> cfg = RecordingConfig.from_mapping({"film_keyframes": 10})
 >>> cfg.film_keyframes, cfg.thickness_range_um(45.0)
 (10, (0.0, 90.0))
->>> from_mapping(RecordingConfig, {"colormap": "rainbow"}, section="recording")
+>>> RecordingConfig.from_mapping({"colormap": "rainbow"})
 Traceback (most recent call last):
 ...
-autoseg_sim.errors.InputError: config [recording] colormap = 'rainbow': must be one of viridis, inferno, ..., turbo
+autoseg_sim.errors.InputError: config [recording] colormap = 'rainbow': not a valid choice; allowed: one of 'viridis', 'inferno', ..., 'turbo'
+
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..config import from_mapping
+from ..config import ConfigTable
 from ..errors import InputError
 
 #: Perceptually ordered colour maps offered for the film (matplotlib names).
@@ -39,25 +39,27 @@ COLORMAPS = ("viridis", "inferno", "magma", "plasma", "cividis", "turbo")
 
 
 @dataclass(frozen=True)
-class RecordingConfig:
-    """Options of the Rerun recording, with documented defaults (SI units, film in um)."""
+class RecordingConfig(ConfigTable):
+    """The ``[recording]`` table: what the Rerun recording holds and how the film is coloured.
 
-    #: number of film keyframes logged as vertex colours and raw ``thickness_um`` values,
-    #: evenly spaced over the film frames given (the last frame is always one); fewer when
-    #: fewer frames are given.  20 keyframes of a 200k-vertex mesh stay near 10 MB.
-    film_keyframes: int = field(default=20, metadata={"min": 1, "max": 1000})
-    #: the film colour range ends at this multiple of the target thickness (range 0 .. factor x target).
-    thickness_max_factor: float = field(default=2.0, metadata={"gt": 0.0})
-    #: explicit end of the film colour range, um (overrides ``thickness_max_factor``); None = use the factor.
-    thickness_max_um: float | None = field(default=None, metadata={"gt": 0.0, "unit": "um"})
-    #: colour map of the film (matplotlib name).
-    colormap: str = field(default="viridis", metadata={"choices": COLORMAPS})
-    #: film statistics count the area within +- this fraction of the target as "within tolerance".
-    tolerance_fraction: float = field(default=0.1, metadata={"gt": 0.0, "lt": 1.0})
-    #: radius of the drawn pass and start-curve lines, metres.
-    line_radius_m: float = field(default=0.004, metadata={"gt": 0.0, "unit": "m"})
-    #: log the planned tool path (spraying and air segments) as static line strips.
-    tool_path: bool = True
+    SI units, film in um; the in-spec band of the film statistics is the ``[paint]`` table's."""
+
+    section = "recording"
+
+    film_keyframes: int = field(default=20, metadata={
+        "min": 1, "max": 1000, "doc": "film snapshots logged over the run as vertex colours and raw thickness_um "
+                                      "values (20 keyframes of a 200k-vertex mesh stay near 10 MB)"})
+    thickness_max_factor: float = field(default=2.0, metadata={
+        "gt": 0.0, "max": 100.0, "doc": "the film colour range is 0 .. this factor x the target film"})
+    thickness_max_um: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 100000.0, "unit": "um", "doc": "explicit end of the film colour range",
+        "computed": "thickness_max_factor x the target film"})
+    colormap: str = field(default="viridis", metadata={
+        "choices": COLORMAPS, "doc": "colour map of the film (a perceptually ordered matplotlib map)"})
+    line_radius_m: float = field(default=0.004, metadata={
+        "gt": 0.0, "max": 1.0, "unit": "m", "doc": "radius of the drawn pass and start-curve lines"})
+    tool_path: bool = field(default=True, metadata={
+        "doc": "log the planned tool path (spraying and air segments) as static line strips"})
 
     def thickness_range_um(self, target_thickness_um: float | None, final_max_um: float | None = None
                            ) -> tuple[float, float]:
@@ -70,9 +72,3 @@ class RecordingConfig:
             return 0.0, float(final_max_um)
         return 0.0, 1.0
 
-    @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None) -> "RecordingConfig":
-        """Build from the ``[recording]`` TOML table (None = defaults)."""
-        if table is not None and not isinstance(table, Mapping):
-            raise InputError("config [recording] must be a table")
-        return from_mapping(cls, table, section="recording")

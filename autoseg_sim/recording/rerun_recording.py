@@ -36,7 +36,7 @@ On the ``sim_time`` timeline (duration, seconds), sent in columns::
     /world/bell/cone                         Mesh3D:albedo_factor: orange while spraying, faint grey when off
     /world/robots/<robot>/links/<link>       Transform3D world_from_link at every robot frame
     /scalars/<name>                          Scalars: film statistics (``film/mean_um``, ``film/min_um``,
-                                             ``film/max_um``, ``film/cv``, ``film/within_tolerance``), TCP
+                                             ``film/max_um``, ``film/cv``, ``film/in_spec_fraction``), TCP
                                              speed (``tcp/speed_m_s``), spray state (``tcp/spray_on``), and
                                              every series the caller gives (IK error, ...)
 
@@ -52,7 +52,7 @@ Example
 >>> film = np.linspace(0, 1, 5)[:, None] * np.full((1, s.n_vertices), 20.0)
 >>> out = pathlib.Path(tempfile.mkdtemp()) / "recording.rrd"
 >>> info = write_recording(out, surface=s, film_time_s=np.arange(5.0), film_thickness_um=film,
-...                        target_thickness_um=20.0)
+...                        film_target=FilmTarget(target_thickness_um=20.0))
 >>> info["film_keyframes"], info["thickness_range_um"], "/world/surface" in info["entities"]
 (5, [0.0, 40.0], True)
 """
@@ -71,6 +71,8 @@ from ..atomic_io import atomic_path
 from ..errors import InputError
 from ..geometry.isocut import split_by_labels
 from ..geometry.surface import Surface
+from ..paint.film_target import FilmTarget
+from ..paint.score import film_series
 from ..segmentation.result import Segmentation, StageResult
 from ..trajectory import Trajectory
 from .config import RecordingConfig
@@ -141,45 +143,23 @@ def film_colors(thickness_um: np.ndarray, vmin: float, vmax: float, colormap: st
     return rgba
 
 
-def film_statistics(surface: Surface, film_thickness_um: np.ndarray, target_thickness_um: float | None,
-                    tolerance_fraction: float = 0.1) -> dict[str, np.ndarray]:
-    """Per film frame: area-weighted mean, min, max (um), coefficient of variation, and (with a target)
-    the area fraction within ``target x (1 +- tolerance_fraction)``.  Vertex areas are the surface's
-    mixed-Voronoi areas; NaN vertices are left out.
+def film_statistics(surface: Surface, film_thickness_um: np.ndarray, film: FilmTarget | None,
+                    face_mask: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Per film frame the score's statistics (``paint.score.film_series``: area-weighted over the
+    faces of the paint target), as ``film/<key>`` series: ``film/mean_um``, ``film/min_um``,
+    ``film/max_um``, ``film/cv`` and, with a target, ``film/in_spec_fraction``.  The last frame's
+    values are score.json's.
 
     >>> from autoseg_sim.geometry import primitives as P
     >>> s = Surface(*P.plane(1.0, 1.0, 0.5))
-    >>> st = film_statistics(s, np.full((1, s.n_vertices), 10.0), 10.0)
-    >>> [round(float(st[k][0]), 12) for k in ("film/mean_um", "film/cv", "film/within_tolerance")]
+    >>> st = film_statistics(s, np.full((1, s.n_vertices), 10.0), FilmTarget(target_thickness_um=10.0))
+    >>> [round(float(st[k][0]), 12) for k in ("film/mean_um", "film/cv", "film/in_spec_fraction")]
     [10.0, 0.0, 1.0]
     """
-    X = np.asarray(film_thickness_um, dtype=np.float64)
-    if X.ndim == 1:
-        X = X[None, :]
-    area = np.asarray(surface.vertex_areas, dtype=np.float64)
-    finite = np.isfinite(X)
-    all_finite = bool(finite.all())
-    Xf = X if all_finite else np.where(finite, X, 0.0)
-    # weighted sums as matrix-vector products: one pass over the (K, n) frames each
-    wsum = np.maximum(finite.astype(np.float64) @ area, 1e-300)
-    mean = (Xf @ area) / wsum
-    D = Xf - mean[:, None]
-    if not all_finite:
-        D[~finite] = 0.0
-    var = ((D * D) @ area) / wsum          # two passes: no cancellation for a nearly constant film
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cv = np.where(mean > 0, np.sqrt(var) / np.where(mean > 0, mean, 1.0), 0.0)
-    out = {
-        "film/mean_um": mean,
-        "film/min_um": (X if all_finite else np.where(finite, X, np.inf)).min(axis=1),
-        "film/max_um": (X if all_finite else np.where(finite, X, -np.inf)).max(axis=1),
-        "film/cv": cv,
-    }
-    if target_thickness_um is not None and target_thickness_um > 0:
-        lo, hi = target_thickness_um * (1 - tolerance_fraction), target_thickness_um * (1 + tolerance_fraction)
-        inside = (X >= lo) & (X <= hi)          # False for NaN
-        out["film/within_tolerance"] = (inside.astype(np.float64) @ area) / wsum
-    return out
+    target = film if film is not None else FilmTarget()
+    st = film_series(surface, film_thickness_um, target.target_thickness_um, target.tolerance_fraction, face_mask)
+    keys = ("mean_um", "min_um", "max_um", "cv") + (("in_spec_fraction",) if film is not None else ())
+    return {f"film/{k}": st[k] for k in keys}
 
 
 def cell_mesh(stage: StageResult) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -337,7 +317,8 @@ def write_recording(
     scalars: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
     robots: Sequence[RobotAnimation] = (),
     spray_cone: tuple[float, float] | None = None,
-    target_thickness_um: float | None = None,
+    film_target: FilmTarget | None = None,
+    face_mask: np.ndarray | None = None,
     config: RecordingConfig | None = None,
     name: str = "",
 ) -> dict[str, Any]:
@@ -357,7 +338,8 @@ def write_recording(
         non-finite values are left out (gaps); given names replace the computed ones
     robots : ``RobotAnimation`` per robot
     spray_cone : ``(pattern radius m, standoff m)`` of the cone drawn at the bell, or None
-    target_thickness_um : target film, um (sets the colour range and the tolerance statistic)
+    film_target : the ``[paint]`` film target (sets the colour range and the in-spec statistic), or None
+    face_mask : (m,) bool paint target over which the film statistics are taken (default every face)
     config : ``RecordingConfig`` (default ``RecordingConfig()``)
     name : recording name shown by the viewer (default: the surface's name)
 
@@ -374,8 +356,11 @@ def write_recording(
         raise InputError("segmentation is of another surface (vertex counts differ)")
     if trajectory is not None and not isinstance(trajectory, Trajectory):
         raise InputError("trajectory must be a Trajectory")
-    if target_thickness_um is not None and not (np.isfinite(target_thickness_um) and target_thickness_um > 0):
-        raise InputError(f"target_thickness_um must be > 0 (got {target_thickness_um})")
+    if film_target is not None and not isinstance(film_target, FilmTarget):
+        raise InputError(f"film_target must be a FilmTarget (the [paint] table), got {type(film_target).__name__}")
+    if face_mask is not None and np.asarray(face_mask).shape != (surface.n_faces,):
+        raise InputError(f"face_mask must have one entry per face ({surface.n_faces})")
+    target_thickness_um = None if film_target is None else film_target.target_thickness_um
     if spray_cone is not None:
         try:
             cone_r, cone_d = (float(x) for x in spray_cone)
@@ -400,7 +385,7 @@ def write_recording(
     # computed series first; the caller's replace those of the same name
     series: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     if film is not None:
-        for k, v in film_statistics(surface, film, target_thickness_um, config.tolerance_fraction).items():
+        for k, v in film_statistics(surface, film, film_target, face_mask).items():
             series[k] = (film_t, v)
     if trajectory is not None:
         series["tcp/speed_m_s"] = (trajectory.time_s, trajectory.speed_m_s)

@@ -2,9 +2,10 @@
 
 ``scene(name_or_path)`` accepts
 
-* a built-in scene name: ``scenes/<name>.toml`` in the scenes folder (the
-  ``scenes/`` folder at the repository root, next to the package, or the
-  folder named by the environment variable ``AUTOSEG_SIM_SCENES``);
+* a built-in scene name: ``<name>.toml`` in the scenes folder (the
+  repository's ``scenes/``, installed with the package as
+  ``autoseg_sim.data.scenes``, or the folder named by the environment
+  variable ``AUTOSEG_SIM_SCENES``);
 * a path to a scene file (``.toml``, see ``autoseg_sim.scenes.scene_file``);
 * a path to a mesh file (OBJ, STL, PLY, OFF, GLB/GLTF): a scene with default
   parameters, loaded and repaired by ``autoseg_sim.geometry.load``.
@@ -17,8 +18,8 @@ cached curvature etc.).
 Example
 -------
 >>> sc = scene("sphere_cap", resolution=0.1)
->>> sc.name, sc.source, sc.surface.n_faces == len(sc.panel_labels), sc.paint.target_thickness_um
-('sphere_cap', 'sphere_cap', True, 40.0)
+>>> sc.name, sc.source, sc.surface.n_faces == len(sc.panel_labels), sc.stage_config["paint"]
+('sphere_cap', 'sphere_cap', True, {'target_thickness_um': 40.0, 'tolerance_fraction': 0.1})
 >>> [name for name, _ in list_scenes()]
 ['cuboid_corner', 'extruded_hole', 'focus', 'sphere_cap']
 """
@@ -36,7 +37,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.surface import Surface
 from . import generators
-from .scene_file import MESH_SUFFIXES, MESH_UNITS, PaintTarget, SceneFile, read_scene_file
+from .scene_file import MESH_SUFFIXES, MESH_UNITS, SceneFile, read_scene_file
 
 #: Environment variable naming another folder of built-in scene files.
 SCENES_ENV = "AUTOSEG_SIM_SCENES"
@@ -52,8 +53,9 @@ class Scene:
     surface : Surface (metres)
     panel_labels : (m,) read-only numpy str array, one ground-truth panel per face
         of ``surface`` (generated scenes), or None (mesh scenes)
-    paint : PaintTarget (target_thickness_um, tolerance_fraction)
-    stage_config : mapping of stage table name -> plain dict ([plan], [spray], [robot], ...)
+    stage_config : the scene's run tables ([paint], [plan], [spray], [robot], ...) as plain dicts,
+        checked (``run_config.check_tables``); a generated scene's paint target is every face
+        (``[paint_target] mode = "all"``) unless its file says otherwise
     resolution_m : target edge length used, metres (None for a mesh scene without one)
     source : generator name, or the mesh file's path
     repair_report : dict of the repairs done when loading a mesh, or None for generated scenes
@@ -64,12 +66,12 @@ class Scene:
     description: str
     surface: Surface
     panel_labels: np.ndarray | None
-    paint: PaintTarget
     stage_config: Mapping[str, Mapping[str, Any]]
     resolution_m: float | None
     source: str
     repair_report: dict | None = None
     scene_file: str | None = None
+    units: str | None = None
 
     @property
     def panels(self) -> list[str]:
@@ -106,7 +108,6 @@ class Scene:
                 "bounds_m": s.bounds.tolist(),
                 "extents_m": s.extents.tolist(),
             },
-            "paint": self.paint.to_dict(),
             "stage_config": {k: dict(v) for k, v in self.stage_config.items()},
             "panels": panels,
             "repair_report": self.repair_report,
@@ -114,13 +115,14 @@ class Scene:
 
 
 def scenes_dir() -> Path:
-    """The folder of built-in scene files (``AUTOSEG_SIM_SCENES`` or ``<repo>/scenes``)."""
+    """The folder of built-in scene files (``AUTOSEG_SIM_SCENES``, else the packaged scene files,
+    the repository's ``scenes/``)."""
     env = os.environ.get(SCENES_ENV)
     if env:
         return Path(env)
-    import autoseg_sim
+    from ..data import scenes_dir as packaged
 
-    return Path(autoseg_sim.__file__).resolve().parents[1] / "scenes"
+    return packaged()
 
 
 def list_scenes() -> list[tuple[str, str]]:
@@ -166,7 +168,7 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
     if suffix in MESH_SUFFIXES:
         if not path.is_file():
             raise InputError(f"mesh file not found: {path}")
-        return _mesh_scene(path, name=path.stem, description=f"mesh file {path.name}", paint=PaintTarget(),
+        return _mesh_scene(path, name=path.stem, description=f"mesh file {path.name}",
                            stage_config={}, resolution=resolution, units=units or "m", scene_file=None)
     if suffix or os.sep in text or (os.altsep and os.altsep in text):
         raise InputError(f"cannot read scene {text!r}: expected a built-in scene name, a .toml scene file or a "
@@ -184,7 +186,7 @@ def _from_scene_file(sf: SceneFile, resolution: float | None, units: str | None)
     where = str(sf.path) if sf.path is not None else None
     spec = sf.surface
     if spec.mesh is not None:
-        return _mesh_scene(spec.mesh, name=sf.name, description=sf.description, paint=sf.paint,
+        return _mesh_scene(spec.mesh, name=sf.name, description=sf.description,
                            stage_config=stage_config, resolution=resolution or spec.resolution_m,
                            units=units or spec.units, scene_file=where)
     if units is not None and units.strip().lower() != "m":
@@ -193,7 +195,9 @@ def _from_scene_file(sf: SceneFile, resolution: float | None, units: str | None)
     if res is None:
         res = generators.default_edge_length(spec.generator)
     surface, labels = generated(spec.generator, res, tuple(sorted(spec.params.items())))
-    return Scene(name=sf.name, description=sf.description, surface=surface, panel_labels=labels, paint=sf.paint,
+    target = stage_config.setdefault("paint_target", {})
+    target.setdefault("mode", "all")  # a generated surface is all paint target
+    return Scene(name=sf.name, description=sf.description, surface=surface, panel_labels=labels,
                  stage_config=stage_config, resolution_m=res, source=spec.generator, repair_report=None,
                  scene_file=where)
 
@@ -212,7 +216,7 @@ def generated(generator: str, resolution_m: float, params: tuple = ()) -> tuple[
     return surface, labels
 
 
-def _mesh_scene(path: Path, *, name: str, description: str, paint: PaintTarget, stage_config: dict,
+def _mesh_scene(path: Path, *, name: str, description: str, stage_config: dict,
                 resolution: float | None, units: str, scene_file: str | None) -> Scene:
     from ..geometry.load import load_surface_with_report
 
@@ -223,6 +227,6 @@ def _mesh_scene(path: Path, *, name: str, description: str, paint: PaintTarget, 
         config = RepairConfig(target_edge_length_m=float(resolution))
     surface, report = load_surface_with_report(path, units=units.strip().lower(), config=config)
     rep = report.to_dict() if hasattr(report, "to_dict") else dict(report)
-    return Scene(name=name, description=description, surface=surface, panel_labels=None, paint=paint,
+    return Scene(name=name, description=description, surface=surface, panel_labels=None,
                  stage_config=stage_config, resolution_m=resolution, source=str(path), repair_report=rep,
-                 scene_file=scene_file)
+                 scene_file=scene_file, units=units.strip().lower())

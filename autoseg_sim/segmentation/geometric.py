@@ -67,7 +67,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from ..config import to_mapping
+from ..config import ConfigTable, to_mapping
 from ..errors import InputError, StageError
 from .height_fields import HEIGHT_UNITS, HEIGHTS, TOLERANCE_MODES, absolute_tolerance, height_field, \
     height_range, smoothing_steps_for_length, surface_curvature
@@ -78,8 +78,8 @@ __all__ = ["GeometricConfig", "GeometricStage", "face_labels_from_vertices", "cl
 
 
 @dataclass(frozen=True)
-class GeometricConfig:
-    """Options of the geometric stage (the ``[geometric]`` table of a config file).
+class GeometricConfig(ConfigTable):
+    """The ``[geometric]`` table: the watershed on curvature that cuts the body at its fillets.
 
     height : ``"rms"`` (RMS curvature, 1/m), ``"normal_covariance"``
         (dimensionless) or ``"abs_gaussian"`` (|K|, 1/m^2).
@@ -110,24 +110,38 @@ class GeometricConfig:
         their lowest boundary point (0: off).
     """
 
-    height: str = field(default="rms", metadata={"choices": HEIGHTS})
-    rings: int = field(default=2, metadata={"min": 1, "max": 8})
-    radius_m: float | None = field(default=None, metadata={"gt": 0.0, "unit": "m"})
-    smoothing_length_m: float = field(default=0.03, metadata={"min": 0.0, "unit": "m"})
-    smoothing_steps: int | None = field(default=None, metadata={"min": 0, "max": 10000})
-    tolerance_mode: str = field(default="fraction", metadata={"choices": TOLERANCE_MODES})
-    expansion_tolerance: float = field(default=0.02, metadata={"min": 0.0})
-    merge_tolerance: float = field(default=0.15, metadata={"min": 0.0})
-    range_quantile: float = field(default=0.999, metadata={"gt": 0.0, "max": 1.0})
-    min_cell_area_m2: float = field(default=0.0, metadata={"min": 0.0, "unit": "m^2"})
+    section = "geometric"
 
-    def validate(self) -> None:
-        """Checks across fields (called by ``config.from_mapping``)."""
-        if self.height not in HEIGHTS:
-            raise InputError(f"config [geometric] height = {self.height!r}: must be one of {', '.join(HEIGHTS)}")
-        if self.tolerance_mode not in TOLERANCE_MODES:
-            raise InputError(f"config [geometric] tolerance_mode = {self.tolerance_mode!r}: "
-                             f"must be one of {', '.join(TOLERANCE_MODES)}")
+    height: str = field(default="rms", metadata={
+        "choices": HEIGHTS, "doc": "the watershed's height: rms (RMS curvature, 1/m), normal_covariance "
+                                   "(dimensionless) or abs_gaussian (|K|, 1/m^2)"})
+    rings: int = field(default=2, metadata={
+        "min": 1, "max": 8, "doc": "neighbourhood of the normal covariance, in edges"})
+    radius_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 10.0, "unit": "m", "doc": "Euclidean neighbourhood radius of the normal covariance",
+        "computed": "not used: the neighbourhood is rings edges"})
+    smoothing_length_m: float = field(default=0.03, metadata={
+        "min": 0.0, "max": 10.0, "unit": "m",
+        "doc": "smoothing of the height before the watershed, as a length, so the same features survive at "
+               "every resolution (0: none)"})
+    smoothing_steps: int | None = field(default=None, metadata={
+        "min": 0, "max": 10000, "doc": "rounds of one-ring averaging instead of smoothing_length_m",
+        "computed": "from smoothing_length_m and the mean edge length"})
+    tolerance_mode: str = field(default="fraction", metadata={
+        "choices": TOLERANCE_MODES, "doc": "fraction: tolerances are fractions of the height range; absolute: "
+                                           "in the height's unit"})
+    expansion_tolerance: float = field(default=0.02, metadata={
+        "min": 0.0, "max": 1e12, "doc": "minima whose basins meet within this of both minima become one "
+                                       "(watershed step 2)"})
+    merge_tolerance: float = field(default=0.15, metadata={
+        "min": 0.0, "max": 1e12, "doc": "regions whose watershed depth is below this merge into a neighbour "
+                                       "(step 4)"})
+    range_quantile: float = field(default=0.999, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "top of the height range of fraction tolerances: this area-weighted "
+                                      "quantile of the smoothed height, so a few spikes cannot inflate it"})
+    min_cell_area_m2: float = field(default=0.0, metadata={
+        "min": 0.0, "max": 1e6, "unit": "m^2", "doc": "cells smaller than this merge into the neighbour across "
+                                                      "their lowest boundary point (0: off)"})
 
 
 # ------------------------------------------------------------------ face rules
@@ -362,7 +376,6 @@ class GeometricStage:
             config = GeometricConfig()
         if not isinstance(config, GeometricConfig):
             raise InputError(f"GeometricStage needs a GeometricConfig, got {type(config).__name__}")
-        config.validate()
         self.config = config
 
     def segment(self, surface, segmentation: Segmentation | None = None) -> StageResult:

@@ -102,7 +102,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import to_mapping
+from ..config import ConfigTable, to_mapping
 from ..errors import InputError, StageError
 from ..geometry.surface import Surface
 from .critical_points import critical_points
@@ -119,8 +119,8 @@ HEIGHT_FUNCTIONS = ("h1", "h2", "planar", "single")
 
 
 @dataclass(frozen=True)
-class TopologicalConfig:
-    """Options of the topological stage (TOML table ``[topological]``).
+class TopologicalConfig(ConfigTable):
+    """The ``[topological]`` table: the split of each cell into monotone disks for a Morse height function.
 
     height_function : "auto" (default: planar / single / the better of h1 and h2 as described in the
         module docstring), "h1" or "h2" (force that principal height on every curved cell), or
@@ -158,40 +158,44 @@ class TopologicalConfig:
         ``verified: false``; the built-in scenes always verify)
     """
 
-    height_function: str = field(default="auto", metadata={"choices": ("auto", "h1", "h2", "linear")})
-    planar_max_normal_angle_deg: float = field(default=3.0, metadata={"gt": 0.0, "lt": 90.0, "unit": "deg"})
-    single_min_umbilic_fraction: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
-    single_min_total_curvature_sr: float = field(default=1.0, metadata={"gt": 0.0, "unit": "sr"})
-    direction_rtol: float = field(default=0.1, metadata={"min": 0.0, "max": 1.0})
-    candidate_directions: int = field(default=180, metadata={"min": 36, "max": 3600})
-    prune_height_m: float = field(default=0.01, metadata={"min": 0.0, "max": 10.0, "unit": "m"})
-    prune_edge_lengths: float = field(default=2.0, metadata={"min": 0.0, "max": 100.0})
-    level_tolerance_m: float = field(default=0.0002, metadata={"min": 0.0, "max": 1.0, "unit": "m"})
-    snap: float = field(default=1e-9, metadata={"min": 0.0, "lt": 0.5})
-    require_verified: bool = False
-    coarsen_cuts: bool = False
+    section = "topological"
 
-    def validate(self) -> None:
-        """Raise ``InputError`` for values out of range (also when built directly, not from TOML)."""
-        checks = [
-            (self.height_function in ("auto", "h1", "h2", "linear"), "height_function",
-             "must be one of auto, h1, h2, linear"),
-            (0.0 < self.planar_max_normal_angle_deg < 90.0, "planar_max_normal_angle_deg", "must be in (0, 90)"),
-            (0.0 <= self.single_min_umbilic_fraction <= 1.0, "single_min_umbilic_fraction", "must be in [0, 1]"),
-            (self.single_min_total_curvature_sr > 0.0, "single_min_total_curvature_sr", "must be > 0"),
-            (0.0 <= self.direction_rtol <= 1.0, "direction_rtol", "must be in [0, 1]"),
-            (isinstance(self.candidate_directions, int) and 36 <= self.candidate_directions <= 3600,
-             "candidate_directions", "must be an integer in [36, 3600]"),
-            (0.0 <= self.prune_height_m <= 10.0, "prune_height_m", "must be in [0, 10]"),
-            (0.0 <= self.prune_edge_lengths <= 100.0, "prune_edge_lengths", "must be in [0, 100]"),
-            (0.0 <= self.level_tolerance_m <= 1.0, "level_tolerance_m", "must be in [0, 1]"),
-            (0.0 <= self.snap < 0.5, "snap", "must be in [0, 0.5)"),
-            (isinstance(self.require_verified, bool), "require_verified", "must be true or false"),
-            (isinstance(self.coarsen_cuts, bool), "coarsen_cuts", "must be true or false"),
-        ]
-        for ok, key, msg in checks:
-            if not ok:
-                raise InputError(f"config [topological] {key} = {getattr(self, key)!r}: {msg}")
+    height_function: str = field(default="auto", metadata={
+        "choices": ("auto", "h1", "h2", "linear"),
+        "doc": "auto: planar / single / the better of h1 and h2 per cell; h1 or h2: that principal height on "
+               "every curved cell; linear: the single-orientation linear height on every cell"})
+    planar_max_normal_angle_deg: float = field(default=3.0, metadata={
+        "gt": 0.0, "lt": 90.0, "unit": "deg",
+        "doc": "a cell is planar when all its face normals lie within this angle of the mean normal"})
+    single_min_umbilic_fraction: float = field(default=0.5, metadata={
+        "min": 0.0, "max": 1.0, "doc": "area fraction of undefined principal directions from which a curved "
+                                       "cell gets the single orientation"})
+    single_min_total_curvature_sr: float = field(default=1.0, metadata={
+        "gt": 0.0, "max": 1e6, "unit": "sr", "doc": "integral of |K| from which a curved cell gets the single "
+                                                    "orientation"})
+    direction_rtol: float = field(default=0.1, metadata={
+        "min": 0.0, "max": 1.0, "doc": "principal directions are undefined where ||k_max| - |k_min|| <= this x "
+                                       "the RMS curvature"})
+    candidate_directions: int = field(default=180, metadata={
+        "min": 36, "max": 3600, "doc": "directions over 180 degrees tried for linear heights"})
+    prune_height_m: float = field(default=0.01, metadata={
+        "min": 0.0, "max": 10.0, "unit": "m",
+        "doc": "Reeb-graph branches at a boundary extremum lower than max(this, prune_edge_lengths x mean edge "
+               "length) merge into the cell they join (a staircase boundary would give a sliver per stair)"})
+    prune_edge_lengths: float = field(default=2.0, metadata={
+        "min": 0.0, "max": 100.0, "doc": "the same pruning height in mean edge lengths"})
+    level_tolerance_m: float = field(default=0.0002, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m",
+        "doc": "critical values closer than twice this are cut as one level (noise of the estimated "
+               "directions along a boundary would otherwise put many levels a hair apart)"})
+    snap: float = field(default=1e-9, metadata={
+        "min": 0.0, "lt": 0.5, "doc": "relative snap tolerance of the iso-line cuts"})
+    require_verified: bool = field(default=False, metadata={
+        "doc": "raise an error when no height function makes a cell a verified monotone disk (else keep the "
+               "best attempt, flagged verified: false)"})
+    coarsen_cuts: bool = field(default=False, metadata={
+        "doc": "cut the cell meshes only along the levels that bound a cell (same cells on fewer faces; the "
+               "robot replay of focus was less uniform with it, so off by default)"})
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -283,7 +287,6 @@ class TopologicalStage:
             config = TopologicalConfig()
         if not isinstance(config, TopologicalConfig):
             raise InputError(f"TopologicalStage needs a TopologicalConfig, got {type(config).__name__}")
-        config.validate()
         self.config = config
 
     # ------------------------------------------------------------------ public

@@ -1,7 +1,7 @@
 """The ``[robot]`` table of a scene: booth layout, IK, reach tolerances, limits, collisions.
 
-``RobotConfig`` is a frozen dataclass filled by ``autoseg_sim.config.from_mapping``
-(unknown keys, wrong types and out-of-range values raise ``InputError``).
+``RobotConfig`` is a frozen ``ConfigTable`` (unknown keys, wrong types and
+out-of-range values raise ``InputError``).
 
 Booth frame
 -----------
@@ -15,84 +15,89 @@ centre at ``x = rail_center_x_m``).  Each robot faces the car.
 
 Example
 -------
->>> from autoseg_sim.config import from_mapping
->>> cfg = from_mapping(RobotConfig, {"lateral_offset_m": 2.0, "sides": "left"}, section="robot")
+>>> cfg = RobotConfig.from_mapping({"lateral_offset_m": 2.0, "sides": "left"})
 >>> cfg.lateral_offset_m, cfg.robot_names
 (2.0, ('left',))
->>> from_mapping(RobotConfig, {"angle_tolerance_deg": 0}, section="robot")
+>>> RobotConfig.from_mapping({"angle_tolerance_deg": 0})
 Traceback (most recent call last):
 ...
-autoseg_sim.errors.InputError: config [robot] angle_tolerance_deg = 0: must be > 0.0
+autoseg_sim.errors.InputError: config [robot] angle_tolerance_deg = 0: out of range; allowed: a number in (0, 180) deg
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..config import ConfigTable
 from ..errors import InputError
 
 
 @dataclass(frozen=True)
-class RobotConfig:
-    """Options of the robot replay, with documented defaults (SI units)."""
+class RobotConfig(ConfigTable):
+    """The ``[robot]`` table: the booth, the robots' IK, limits, reach tolerances and collision checks."""
 
-    #: URDF of the painting robot; empty = the packaged ``robots/painter7.urdf``.
-    urdf: str = ""
-    #: which robots the booth has: one on each side of the car, or only one.
-    sides: str = field(default="both", metadata={"choices": ("both", "left", "right")})
-    #: distance of each rail from the car's centre line, metres (2.4 m: the arm reaches
-    #: from the rocker panel to the roof's centre line of a 1.8 m wide, 1.45 m high body).
-    lateral_offset_m: float = field(default=2.4, metadata={"gt": 0.0, "unit": "m"})
-    #: rail length = carriage travel, metres (the carriage moves +- half of it).
-    rail_length_m: float = field(default=6.0, metadata={"gt": 0.0, "unit": "m"})
-    #: height of the rail top above the body's lowest point (or above z = 0), metres.
-    rail_height_m: float = field(default=0.0, metadata={"unit": "m"})
-    #: centre the booth on the body's bounding box (see module docstring).
-    center_on_surface: bool = True
-    #: rail centre along x when ``center_on_surface`` is false, metres.
-    rail_center_x_m: float = field(default=0.0, metadata={"unit": "m"})
+    section = "robot"
 
-    #: fraction of the URDF joint velocity limits the controller may use.
-    velocity_scale: float = field(default=1.0, metadata={"gt": 0.0, "max": 1.0})
-    #: joint acceleration limits (rail m/s^2, then joints 1-6 rad/s^2); empty = the
-    #: documented defaults of ``robot_model.DEFAULT_ACCELERATION``.
-    acceleration_limits: tuple[float, ...] = ()
-    #: the robot starts and ends at rest (time scaling accelerates from / brakes to zero).
-    rest_at_ends: bool = True
+    urdf: str = field(default="", metadata={
+        "doc": "URDF of the painting robot; empty = the packaged painter7.urdf"})
+    sides: str = field(default="both", metadata={
+        "choices": ("both", "left", "right"), "doc": "which robots the booth has: one on each side of the car, "
+                                                     "or only one"})
+    lateral_offset_m: float = field(default=2.4, metadata={
+        "gt": 0.0, "max": 50.0, "unit": "m", "doc": "distance of each rail from the car's centre line (2.4 m: the arm reaches "
+                                       "from the rocker panel to the roof's centre line of a 1.8 m wide, 1.45 m "
+                                       "high body)"})
+    rail_length_m: float = field(default=6.0, metadata={
+        "gt": 0.0, "max": 100.0, "unit": "m", "doc": "rail length = carriage travel (the carriage moves +- half of it)"})
+    rail_height_m: float = field(default=0.0, metadata={
+        "min": -10.0, "max": 10.0, "unit": "m", "doc": "height of the rail top above the body's lowest point (or above z = 0)"})
+    center_on_surface: bool = field(default=True, metadata={
+        "doc": "centre the booth on the body's bounding box (else on the world origin)"})
+    rail_center_x_m: float = field(default=0.0, metadata={
+        "min": -100.0, "max": 100.0, "unit": "m", "doc": "rail centre along x when center_on_surface is false"})
+    velocity_scale: float = field(default=1.0, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "fraction of the URDF joint velocity limits the controller may use"})
+    acceleration_limits: tuple[float, ...] = field(default=(), metadata={
+        "gt": 0.0, "max": 1000.0, "doc": "joint acceleration limits: rail in m/s^2, then joints 1-6 in rad/s^2; empty = the "
+                          "robot model's documented defaults"})
+    rest_at_ends: bool = field(default=True, metadata={
+        "doc": "the robot starts and ends at rest (time scaling accelerates from and brakes to zero)"})
+    ik_max_iterations: int = field(default=100, metadata={
+        "min": 1, "max": 100000, "doc": "iterations of one PyBullet IK call"})
+    ik_residual_threshold: float = field(default=1e-5, metadata={
+        "gt": 0.0, "max": 1.0, "doc": "residual at which one PyBullet IK call stops"})
+    ik_refinements: int = field(default=3, metadata={
+        "min": 0, "max": 50, "doc": "extra IK calls from the last solution while a waypoint is not within "
+                                    "tolerance (PyBullet's IK ignores limits and never reports failure)"})
+    free_spray_roll: bool = field(default=True, metadata={
+        "doc": "the rotation about the spray axis is free (the bell is axially symmetric)"})
+    ik_retries: bool = field(default=True, metadata={
+        "doc": "retry an unreached waypoint from the home pose and from rolled targets"})
+    position_tolerance_m: float = field(default=1e-3, metadata={
+        "gt": 0.0, "max": 1.0, "unit": "m", "doc": "reach tolerance of the bell cup position"})
+    angle_tolerance_deg: float = field(default=1.0, metadata={
+        "gt": 0.0, "lt": 180.0, "unit": "deg", "doc": "reach tolerance of the spray axis direction"})
+    interpolation_check: bool = field(default=True, metadata={
+        "doc": "check the joint-interpolated motion between spraying waypoints and insert IK waypoints where "
+               "it leaves the tolerance"})
+    max_subdivisions: int = field(default=4, metadata={
+        "min": 0, "max": 12, "doc": "at most this many halvings of a segment by the interpolation check"})
+    check_collisions: bool = field(default=True, metadata={
+        "doc": "check robot links against the body, themselves and the other robot"})
+    collision_margin_m: float = field(default=0.0, metadata={
+        "min": 0.0, "max": 0.5, "unit": "m", "doc": "a contact is reported when a distance is below this "
+                                                    "(0: penetration only)"})
+    collision_step: float = field(default=0.05, metadata={
+        "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
+                                       "for the rail)"})
+    split_cells: bool = field(default=True, metadata={
+        "doc": "a cell that neither robot reaches whole may be split between the two"})
+    max_reported: int = field(default=50, metadata={
+        "min": 0, "max": 100000, "doc": "how many unreachable waypoints and collision events the report lists"})
 
-    #: ``calculateInverseKinematics`` iterations and residual per call.
-    ik_max_iterations: int = field(default=100, metadata={"min": 1})
-    ik_residual_threshold: float = field(default=1e-5, metadata={"gt": 0.0})
-    #: extra IK calls from the last solution when a waypoint is not yet within tolerance.
-    ik_refinements: int = field(default=3, metadata={"min": 0, "max": 50})
-    #: exploit the bell's axial symmetry: the rotation about the spray axis is free.
-    free_spray_roll: bool = True
-    #: retry an unreached waypoint from the home pose and from rolled targets.
-    ik_retries: bool = True
-
-    #: reach tolerance: position of the bell cup (m) and angle of the spray axis (deg).
-    position_tolerance_m: float = field(default=1e-3, metadata={"gt": 0.0, "unit": "m"})
-    angle_tolerance_deg: float = field(default=1.0, metadata={"gt": 0.0, "lt": 180.0, "unit": "deg"})
-    #: check the joint-interpolated motion between spraying waypoints and insert IK
-    #: waypoints (halving, at most this many times) where it leaves the tolerance.
-    interpolation_check: bool = True
-    max_subdivisions: int = field(default=4, metadata={"min": 0, "max": 12})
-
-    #: collision checking of robot links against the body, each other and the other robot.
-    check_collisions: bool = True
-    #: a contact is reported when the distance is below this (0 = penetration only), metres.
-    collision_margin_m: float = field(default=0.0, metadata={"min": 0.0, "max": 0.5, "unit": "m"})
-    #: largest joint step between collision samples along a motion (rad, or m for the rail).
-    collision_step: float = field(default=0.05, metadata={"gt": 0.0})
-    #: a cell that neither robot reaches whole may be split between the two.
-    split_cells: bool = True
-    #: how many unreachable waypoints / collision events the report lists.
-    max_reported: int = field(default=50, metadata={"min": 0})
-
-    def validate(self) -> None:
+    def check(self) -> None:
         if self.acceleration_limits and len(self.acceleration_limits) != 7:
-            raise InputError("config [robot] acceleration_limits: must have 7 entries (rail, joints 1-6) or be empty")
-        if any(a <= 0 for a in self.acceleration_limits):
-            raise InputError("config [robot] acceleration_limits: every entry must be > 0")
+            raise InputError(f"config [robot] acceleration_limits = {list(self.acceleration_limits)!r}: must have "
+                             "7 entries (rail, joints 1-6) or be empty")
 
     @property
     def robot_names(self) -> tuple[str, ...]:

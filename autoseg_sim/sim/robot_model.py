@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..data import robots_dir
 from ..errors import InputError
 
-#: Folder of the packaged robot descriptions (repository ``robots/``).
-ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+#: Folder of the packaged robot descriptions (repository ``robots/``, installed as package data).
+ROBOTS_DIR = robots_dir()
 #: The default robot: six-axis hollow-wrist painter on a rail (see its header comment).
 DEFAULT_URDF = ROBOTS_DIR / "painter7.urdf"
 #: Name of the bell-cup link whose z axis is the spray axis.

@@ -106,7 +106,7 @@ def test_run_with_robots_writes_joints_and_robot_score(tmp_path):
 @pytest.mark.parametrize("argv,msg", [
     (["run", "no_such_scene", "--out", "{out}"], "no_such_scene"),
     (["run", "sphere_cap", "--out", "{out}", "--resolution", "0"], "resolution"),
-    (["simulate", "sphere_cap", "--out", "{out}", "--config", "{bad}"], "unknown option"),
+    (["simulate", "sphere_cap", "--out", "{out}", "--config", "{bad}"], "did you mean 'flow_rate_cm3_min'"),
 ])
 def test_bad_input_exit_2_one_line_and_no_outputs(tmp_path, capsys, argv, msg):
     bad = tmp_path / "bad.toml"

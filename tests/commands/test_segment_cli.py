@@ -88,7 +88,7 @@ def test_scene_with_default_stages(tmp_path, capsys, monkeypatch):
     (["{box}", "--units", "mm", "--stages", "watershed"], "unknown stage 'watershed'"),
     (["{box}", "--units", "mm", "--config", "{missing}"], "config file not found"),
     (["{box}", "--units", "mm", "--config", "{bad_toml}"], "not valid TOML"),
-    (["{box}", "--units", "mm", "--config", "{bad_key}"], "unknown option 'merge'"),
+    (["{box}", "--units", "mm", "--config", "{bad_key}"], "unknown key 'merge'"),
     (["{box}", "--units", "mm", "--resolution", "-1"], "resolution"),
 ])
 def test_bad_input_is_one_line_error_exit_2(box_obj, tmp_path, capsys, args, message):

@@ -437,7 +437,7 @@ def test_config_checked():
         RepairConfig(merge_tolerance=-1.0)
     with pytest.raises(InputError, match="target_edge_length_m"):
         from_mapping(RepairConfig, {"target_edge_length_m": 0.0}, section="repair")
-    with pytest.raises(InputError, match="unknown option"):
+    with pytest.raises(InputError, match="unknown key"):
         from_mapping(RepairConfig, {"tolerance": 1e-3}, section="repair")
     cfg = from_mapping(RepairConfig, {"target_edge_length_m": 0.05, "refine": False}, section="repair")
     assert cfg.target_edge_length_m == 0.05 and cfg.refine is False and cfg.merge_tolerance == 1e-6

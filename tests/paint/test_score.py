@@ -9,7 +9,8 @@ from autoseg_sim.atomic_io import dumps_json
 from autoseg_sim.errors import InputError
 from autoseg_sim.geometry.primitives import plane
 from autoseg_sim.geometry.surface import Surface
-from autoseg_sim.paint.score import STAT_KEYS, ScoreConfig, boundary_band_faces, score, weighted_quantile
+from autoseg_sim.paint.score import (STAT_KEYS, ScoreConfig, boundary_band_faces, film_series, score,
+                                     weighted_quantile)
 
 TOP_KEYS = {"mean_um", "std_um", "cv", "min_um", "p05_um", "p95_um", "max_um", "in_spec_fraction",
             "coverage_fraction", "transfer_efficiency", "cycle_time_s", "path_length_m", "passes", "turns",
@@ -169,10 +170,22 @@ def test_stat_keys_are_in_every_block():
 
 
 def test_score_config_table():
-    cfg = ScoreConfig.from_mapping({"target_thickness_um": 15, "tolerance_fraction": 0.15})
-    assert (cfg.target_thickness_um, cfg.tolerance_fraction, cfg.coverage_threshold) == (15.0, 0.15, 0.5)
+    cfg = ScoreConfig.from_mapping({"coverage_threshold": 0.6})
+    assert cfg.coverage_threshold == 0.6
     assert ScoreConfig.from_mapping(None) == ScoreConfig()
-    with pytest.raises(InputError, match=r"\[score\] tolerance_fraction"):
-        ScoreConfig.from_mapping({"tolerance_fraction": 1.0})
-    with pytest.raises(InputError, match="target_thickness_um"):
-        ScoreConfig.from_mapping({"target_thickness_um": -3})
+    with pytest.raises(InputError, match=r"\[score\] coverage_threshold = 1.5: out of range"):
+        ScoreConfig.from_mapping({"coverage_threshold": 1.5})
+    with pytest.raises(InputError, match="unknown key 'target_thickness_um'"):  # the target is [paint]'s
+        ScoreConfig.from_mapping({"target_thickness_um": 15})
+
+
+def test_film_series_of_the_last_frame_is_the_score():
+    V, F = plane(1.0, 1.0, 0.1, jitter=0.2, seed=3)
+    s = Surface(V, F)
+    rng = np.random.default_rng(7)
+    frames = rng.uniform(20.0, 60.0, (3, s.n_vertices))
+    mask = s.face_centroids[:, 0] < 0.7
+    st = film_series(s, frames, 40.0, 0.1, face_mask=mask)
+    r = score(s, frames[-1], target_thickness_um=40.0, tolerance_fraction=0.1, face_mask=mask)
+    for k in STAT_KEYS:
+        assert st[k][-1] == pytest.approx(r[k], rel=1e-12), k

@@ -103,7 +103,7 @@ gaussian_sigma_fraction = 0.25
     ({"gaussian_sigma_fraction": -1}, "gaussian_sigma_fraction"),
     ({"flow_rate_cm3_min": "fast"}, "flow_rate_cm3_min"),
     ({"flow_rate_cm3_min": float("nan")}, "flow_rate_cm3_min"),
-    ({"nozzle": 3}, "unknown option 'nozzle'"),
+    ({"nozzle": 3}, "unknown key 'nozzle'"),
 ])
 def test_bad_config_values_raise_input_error(table, words):
     with pytest.raises(InputError, match=words) as exc:

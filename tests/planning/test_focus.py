@@ -4,20 +4,20 @@ import numpy as np
 import pytest
 
 from autoseg_sim.planning.linking import ClearanceChecker
-from autoseg_sim.planning.plan import PlanConfig, plan
+from autoseg_sim.planning.plan import plan
 
 RESOLUTIONS = (0.04, 0.03)
 
 
 @pytest.fixture(scope="module", params=RESOLUTIONS, ids=lambda r: f"res{r}")
 def focus_plan(request):
-    from autoseg_sim.scenes.registry import scene
+    from autoseg_sim.job import load_job
     from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
 
-    sc = scene("focus", resolution=request.param)
-    seg = segment(sc.surface, SegmentConfig.from_tables(sc.stage_config))
-    r = plan(sc.surface, seg, PlanConfig.from_mapping(sc.stage_config["plan"]),
-             target_thickness_um=sc.paint.target_thickness_um)
+    job = load_job("focus", resolution=request.param)
+    sc, cfg = job.scene, job.config
+    seg = segment(sc.surface, SegmentConfig({"geometric": cfg.geometric, "topological": cfg.topological}))
+    r = plan(sc.surface, seg, cfg.plan, spray_config=cfg.spray, target_thickness_um=cfg.paint.target_thickness_um)
     return sc, r
 
 

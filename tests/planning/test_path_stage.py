@@ -202,12 +202,13 @@ def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
     # the messy real export (tiny faces, cells touching themselves at vertices): every cell gets a
     # start curve and passes, and the film band covers almost all of it
     from autoseg_sim.job import load_job
-    from autoseg_sim.planning.plan import PlanConfig, plan
+    from autoseg_sim.planning.plan import plan
     from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
 
     job = load_job(str(shared_meshes / "torcs_car8-trb1_parts.obj"))
-    seg = segment(job.surface, SegmentConfig.from_tables(job.tables))
-    r = plan(job.surface, seg, PlanConfig.from_mapping(job.table("plan")))
+    cfg = job.config
+    seg = segment(job.surface, SegmentConfig({"geometric": cfg.geometric, "topological": cfg.topological}))
+    r = plan(job.surface, seg, cfg.plan, spray_config=cfg.spray)
     assert len(r.passes) > 100
     area = np.array([c["area_m2"] for c in r.cells])
     cov = np.array([c["band_coverage"] for c in r.cells])

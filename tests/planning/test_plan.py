@@ -52,8 +52,9 @@ def test_defaults_come_from_the_spray_model():
     u = uniform_spacing(sc, 30.0)
     assert p["spacing_m"] == pytest.approx(u.spacing_m) and p["speed_m_s"] == pytest.approx(u.speed_m_s)
     assert p["standoff_m"] == 0.25 and p["source"]["spacing_m"] == "uniform_spacing"
-    q = resolve_parameters(PlanConfig(spacing_m=0.1, speed_m_s=1.2, standoff_m=0.18))
+    q = resolve_parameters(PlanConfig(spacing_m=0.1, speed_m_s=1.2), SprayConfig(standoff_m=0.18))
     assert (q["spacing_m"], q["speed_m_s"], q["standoff_m"]) == (0.1, 1.2, 0.18)
+    assert q["source"]["standoff_m"] == "spray"  # one standoff: the spray model's
     assert q["clearance_m"] == pytest.approx(0.09) and q["sample_step_m"] == pytest.approx(0.02)
 
 
@@ -64,7 +65,7 @@ def _plane_plan(rigid_motion, seed, tilt):
     s = Surface(V, F).transformed(T)
     across = np.array([math.sin(tilt), math.cos(tilt), 0.0])  # local direction across the passes
     seg = single_cell_segmentation(s, height=V @ across)
-    r = plan(s, seg, PlanConfig(spacing_m=0.1, speed_m_s=SPEED, standoff_m=0.2, overshoot_m=0.08))
+    r = plan(s, seg, PlanConfig(spacing_m=0.1, speed_m_s=SPEED, overshoot_m=0.08))
     return V, across, r
 
 
@@ -98,7 +99,7 @@ def test_plane_with_oblique_passes_is_covered_and_straight(rigid_motion):
 # ------------------------------------------------------------------ cap
 def _cap_plan(cap, smoothing_m):
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
-    return plan(cap, seg, PlanConfig(spacing_m=0.04, speed_m_s=SPEED, standoff_m=0.2, overshoot_m=0.06,
+    return plan(cap, seg, PlanConfig(spacing_m=0.04, speed_m_s=SPEED, overshoot_m=0.06,
                                      geodesic_curvature_limit_per_m=2.0, path_smoothing_m=smoothing_m))
 
 
@@ -251,7 +252,7 @@ def test_plan_json_lists_parameters_cells_and_passes(cap_plan):
 # ------------------------------------------------------------------ raster and errors
 @pytest.mark.parametrize("smoothing_m", [0.02, 0.0])
 def test_raster_planner_on_the_cap(cap, smoothing_m):
-    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED, standoff_m=0.2,
+    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED,
                                    path_smoothing_m=smoothing_m))
     assert r.segmentation is None and r.planner == "raster"
     a = np.array(r.parameters["raster_axis"])
@@ -269,7 +270,7 @@ def test_segmentation_of_another_surface_is_refused(cap):
     other = Surface(*plane(1.0, 1.0, 0.25))
     seg = single_cell_segmentation(other, other.vertices[:, 0])
     with pytest.raises(InputError, match="another surface"):
-        plan(cap, seg, PlanConfig(spacing_m=0.1, speed_m_s=1.0, standoff_m=0.2))
+        plan(cap, seg, PlanConfig(spacing_m=0.1, speed_m_s=1.0))
 
 
 # ------------------------------------------------------------------ extruded panel with a hole
@@ -281,7 +282,7 @@ def test_extruded_hole_passes_run_along_the_extrusion():
     s = Surface(V, F)
     seg = segment(s)
     assert {c.info.get("height_function") for c in seg.stage("topological").cells} == {"h1"}
-    r = plan(s, seg, PlanConfig(spacing_m=0.075, speed_m_s=1.0, standoff_m=0.2))
+    r = plan(s, seg, PlanConfig(spacing_m=0.075, speed_m_s=1.0))
     long_passes = [p for p in r.passes if p.length_m >= 0.075]
     assert len(long_passes) >= 20
     for p in long_passes:
@@ -293,7 +294,7 @@ def test_extruded_hole_passes_run_along_the_extrusion():
 
 def test_tool_speed_reference_keeps_the_bell_speed(cap):
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
-    r = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, standoff_m=0.2, overshoot_m=0.06,
+    r = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, overshoot_m=0.06,
                                   geodesic_curvature_limit_per_m=2.0, speed_reference="tool"))
     tr = r.trajectory
     seg_speed = tr.segment_lengths_m / np.diff(tr.time_s)
@@ -301,7 +302,7 @@ def test_tool_speed_reference_keeps_the_bell_speed(cap):
     for k, p in enumerate(r.passes):
         factor[tr.pass_id[:-1] == k] = p.speed_factor
     assert np.allclose(seg_speed[tr.segment_spray], SPEED * factor[tr.segment_spray], rtol=1e-9)
-    c = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, standoff_m=0.2, overshoot_m=0.06,
+    c = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, overshoot_m=0.06,
                                   geodesic_curvature_limit_per_m=2.0, speed_reference="tool", pass_speed="constant"))
     seg_speed = c.trajectory.segment_lengths_m / np.diff(c.trajectory.time_s)
     assert np.allclose(seg_speed[c.trajectory.segment_spray], SPEED, rtol=1e-9)
@@ -333,7 +334,7 @@ def _two_cell_plane(spacing):
 def test_area_speeds_share_the_overlap_at_a_cut_and_keep_openings():
     spacing = 0.15
     s, seg = _two_cell_plane(spacing)
-    r = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, standoff_m=0.2, max_speed_m_s=1.5))
+    r = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=1.5))
     assert len(r.passes) == 8
     x = np.array([p.points[:, 0].mean() for p in r.passes])
     f = np.array([p.speed_factor for p in r.passes])
@@ -352,9 +353,9 @@ def test_area_speeds_share_the_overlap_at_a_cut_and_keep_openings():
         v = np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(tr.time_s[idx])
         assert np.allclose(v, 0.5 * p.speed_factor, rtol=1e-9)
     # "constant" keeps every pass at the planned speed; the top speed caps the factor
-    c = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, standoff_m=0.2, pass_speed="constant"))
+    c = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, pass_speed="constant"))
     assert all(p.speed_factor == 1.0 for p in c.passes)
-    q = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, standoff_m=0.2, max_speed_m_s=0.6))
+    q = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=0.6))
     assert max(p.speed_factor for p in q.passes) == pytest.approx(1.2)
 
 
@@ -404,7 +405,7 @@ def test_tapering_fork_is_covered_within_the_limit(axis):
 
     s = _fork()
     seg = single_cell_segmentation(s, height=s.vertices[:, axis])
-    r = plan(s, seg, PlanConfig(spacing_m=0.075, speed_m_s=1.0, standoff_m=0.2))
+    r = plan(s, seg, PlanConfig(spacing_m=0.075, speed_m_s=1.0))
     assert min(c["band_coverage"] for c in r.cells) >= 0.99
     limit = r.parameters["geodesic_curvature_limit_per_m"]
     assert max(abs(p.mean_geodesic_curvature_per_m) for p in r.passes if p.length_m >= 0.075) <= limit

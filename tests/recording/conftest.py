@@ -10,6 +10,7 @@ import pytest
 from autoseg_sim.geometry import primitives as P
 from autoseg_sim.geometry.isocut import split_by_labels
 from autoseg_sim.geometry.surface import Surface
+from autoseg_sim.paint.film_target import FilmTarget
 from autoseg_sim.recording import LinkShape, PassLines, Rail, RecordingConfig, RobotAnimation
 from autoseg_sim.segmentation.result import Segmentation, StageResult
 from autoseg_sim.trajectory import Trajectory
@@ -26,14 +27,14 @@ class Inputs:
     scalars: dict
     robots: list
     spray_cone: tuple
-    target_thickness_um: float
+    film_target: FilmTarget
     config: RecordingConfig
 
     def kwargs(self) -> dict:
         return dict(surface=self.surface, segmentation=self.segmentation, passes=self.passes,
                     trajectory=self.trajectory, film_time_s=self.film_time_s,
                     film_thickness_um=self.film_thickness_um, scalars=self.scalars, robots=self.robots,
-                    spray_cone=self.spray_cone, target_thickness_um=self.target_thickness_um, config=self.config)
+                    spray_cone=self.spray_cone, film_target=self.film_target, config=self.config)
 
 
 def frame_looking_at_origin(p: np.ndarray) -> np.ndarray:
@@ -101,7 +102,8 @@ def make_inputs(seed: int = 3, film_frames: int = 30, keyframes: int = 6) -> Inp
                  LinkShape.cylinder(0.05, 0.2), LinkShape.capsule(0.04, 0.3), LinkShape.sphere(0.06)]},
         rail=Rail(np.eye(4), (LinkShape.box([3.0, 0.25, 0.05]),)),
     )
-    return Inputs(s, seg, passes, traj, ft, film, {"ik/error_mm": (t_ik, ik)}, [robot], (0.12, 0.2), 20.0,
+    return Inputs(s, seg, passes, traj, ft, film, {"ik/error_mm": (t_ik, ik)}, [robot], (0.12, 0.2),
+                  FilmTarget(target_thickness_um=20.0),
                   RecordingConfig(film_keyframes=keyframes))
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from autoseg_sim.geometry.primitives import plane
+from autoseg_sim.paint.film_target import FilmTarget
 from autoseg_sim.geometry.surface import Surface
 from autoseg_sim.recording import (PassLines, RecordingConfig, RecordingReader, film_keyframe_times,
                                    write_recording)
@@ -20,7 +21,7 @@ def test_planned_and_painted_plane(tmp_path):
 
     s = Surface(*plane(1.0, 0.6, edge_length=0.05))
     seg = single_cell_segmentation(s, height=s.vertices[:, 1])
-    r = plan_mod.plan(s, seg, plan_mod.PlanConfig(spacing_m=0.2, speed_m_s=1.0, standoff_m=0.2))
+    r = plan_mod.plan(s, seg, plan_mod.PlanConfig(spacing_m=0.2, speed_m_s=1.0))
     traj = r.trajectory
     cfg = RecordingConfig(film_keyframes=5)
     times = film_keyframe_times(traj.time_s[0], traj.time_s[-1], cfg.film_keyframes)
@@ -32,7 +33,7 @@ def test_planned_and_painted_plane(tmp_path):
     out = tmp_path / "recording.rrd"
     info = write_recording(out, surface=s, segmentation=r.segmentation, passes=passes + starts, trajectory=traj,
                            film_time_s=film.keyframe_time_s, film_thickness_um=film.keyframe_thickness_um,
-                           spray_cone=(spray.pattern_radius_m, 0.2), target_thickness_um=45.0, config=cfg)
+                           spray_cone=(spray.pattern_radius_m, 0.2), film_target=FilmTarget(target_thickness_um=45.0), config=cfg)
     assert info["film_keyframes"] == 5
     rd = RecordingReader(out)
     t, th = rd.temporal("/world/surface", "thickness_um")

@@ -11,6 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from autoseg_sim.errors import InputError
+from autoseg_sim.paint.film_target import FilmTarget
 from autoseg_sim.geometry import primitives as P
 from autoseg_sim.geometry.surface import Surface
 from autoseg_sim.recording import (
@@ -32,7 +33,7 @@ EXPECTED_ENTITIES = {
     "/world/robots/left/links/carriage", "/world/robots/left/links/carriage/shape_0",
     "/world/robots/left/links/arm", "/world/robots/left/links/arm/shape_0", "/world/robots/left/links/arm/shape_3",
     "/scalars/film/mean_um", "/scalars/film/min_um", "/scalars/film/max_um", "/scalars/film/cv",
-    "/scalars/film/within_tolerance", "/scalars/tcp/speed_m_s", "/scalars/tcp/spray_on", "/scalars/ik/error_mm",
+    "/scalars/film/in_spec_fraction", "/scalars/tcp/speed_m_s", "/scalars/tcp/spray_on", "/scalars/ik/error_mm",
     "/info/legend",
 } | {f"/world/plan/passes/cell_{k}" for k in range(8)} | {f"/world/plan/start_curves/cell_{k}" for k in range(8)}
 
@@ -75,7 +76,7 @@ def test_film_keyframes_count_times_and_final_values(reader, inputs):
     np.testing.assert_array_equal(th[-1], final.astype(np.float32))
     np.testing.assert_array_equal(th[0], inputs.film_thickness_um[0].astype(np.float32))
     # colours: the fixed map over 0 .. 2 x target, identical to film_colors
-    lo, hi = inputs.config.thickness_range_um(inputs.target_thickness_um)
+    lo, hi = inputs.config.thickness_range_um(inputs.film_target.target_thickness_um)
     assert (lo, hi) == (0.0, 40.0)
     np.testing.assert_array_equal(unpack_rgba(col[-1]), film_colors(final, lo, hi, inputs.config.colormap))
 
@@ -189,9 +190,9 @@ def test_scalars_in_columns(reader, inputs):
     mean = np.concatenate(mean)
     assert len(t) == len(inputs.film_time_s)
     np.testing.assert_allclose(mean, mean[-1] * inputs.film_time_s / inputs.film_time_s[-1], atol=1e-9)
-    s = inputs.surface
-    w = s.vertex_areas
-    np.testing.assert_allclose(mean[-1], (w * inputs.film_thickness_um[-1]).sum() / w.sum())
+    s = inputs.surface  # area-weighted over the faces, as in score.json
+    face = inputs.film_thickness_um[-1][s.faces].mean(axis=1)
+    np.testing.assert_allclose(mean[-1], (s.face_areas * face).sum() / s.face_areas.sum())
 
 
 def test_blueprint_has_3d_views_and_time_series(reader):
@@ -257,22 +258,26 @@ def test_film_keyframe_indices_are_even_and_end_at_the_last():
             assert gaps.max() - gaps.min() <= 1
 
 
-def test_film_statistics_against_exact_values():
+def test_film_statistics_are_the_scores_statistics():
+    from autoseg_sim.paint.score import score
+
     s = Surface(*P.plane(2.0, 1.0, 0.1))
     x = s.vertices[:, 0] - s.vertices[:, 0].mean()
     films = np.stack([np.full(s.n_vertices, 20.0), np.full(s.n_vertices, 40.0), 20.0 + 4.9 * x])
-    st = film_statistics(s, films, 20.0, 0.1)
+    mask = s.face_centroids[:, 1] < 0.6
+    st = film_statistics(s, films, FilmTarget(target_thickness_um=20.0), face_mask=mask)
     np.testing.assert_allclose(st["film/mean_um"], [20.0, 40.0, 20.0], atol=1e-9)   # symmetric grid
     np.testing.assert_allclose(st["film/cv"][:2], 0.0, atol=1e-12)
-    np.testing.assert_allclose(st["film/within_tolerance"][:2], [1.0, 0.0], atol=1e-12)
-    # the coefficient of variation of 20 + 4.9x: the area-weighted standard deviation over the mean
-    w = s.vertex_areas
-    sd = np.sqrt((w * (4.9 * x) ** 2).sum() / w.sum())
-    np.testing.assert_allclose(st["film/cv"][2], sd / 20.0, rtol=1e-9)
-    # 20 + 4.9x is within +-10 % (18 .. 22 um) for |x| <= 0.408 m: the 9 vertex columns x = -0.4 .. 0.4,
-    # whose Voronoi cells are 0.1 m wide each: 0.9 m of the 2 m width
-    np.testing.assert_allclose(st["film/within_tolerance"][2], 0.45, atol=1e-12)
-    np.testing.assert_allclose([st["film/min_um"][2], st["film/max_um"][2]], [15.1, 24.9])
+    np.testing.assert_allclose(st["film/in_spec_fraction"][:2], [1.0, 0.0], atol=1e-12)
+    # one definition: every frame's statistics are the score of that film over the same faces
+    for k, film in enumerate(films):
+        r = score(s, film, target_thickness_um=20.0, tolerance_fraction=0.1, face_mask=mask)
+        for key in ("mean_um", "min_um", "max_um", "cv", "in_spec_fraction"):
+            assert st[f"film/{key}"][k] == pytest.approx(r[key], rel=1e-12, abs=1e-12), key
+    # 20 + 4.9x: the face means are 20 + 4.9 x_centroid, in spec (18 .. 22 um) for |x| <= 0.408 m
+    inside = np.abs(s.face_centroids[:, 0] - s.vertices[:, 0].mean()) <= 2.0 / 4.9
+    A = s.face_areas
+    np.testing.assert_allclose(st["film/in_spec_fraction"][2], A[inside & mask].sum() / A[mask].sum(), atol=1e-12)
 
 
 def test_bad_inputs_are_input_errors_and_leave_no_file(tmp_path, inputs):
@@ -284,7 +289,7 @@ def test_bad_inputs_are_input_errors_and_leave_no_file(tmp_path, inputs):
         dict(scalars={"bad name!": ([0.0], [1.0])}),
         dict(scalars={"x": ([0.0, 1.0], [1.0])}),
         dict(spray_cone=(0.1, -0.2)),
-        dict(target_thickness_um=-5.0),
+        dict(film_target=20.0),
         dict(robots=[inputs.robots[0], inputs.robots[0]]),
     ]
     for kw in bad:
@@ -320,9 +325,9 @@ def test_nan_thickness_is_grey_and_left_out_of_the_statistics():
     th[:3] = np.nan
     rgba = film_colors(th, 0.0, 40.0)
     assert (rgba[:3] == R.NAN_RGBA).all() and not (rgba[3:] == R.NAN_RGBA).all(axis=1).any()
-    st = film_statistics(s, th[None, :], 30.0)
+    st = film_statistics(s, th[None, :], FilmTarget(target_thickness_um=30.0))
     np.testing.assert_allclose([st["film/mean_um"][0], st["film/min_um"][0], st["film/max_um"][0]], 30.0)
-    np.testing.assert_allclose([st["film/cv"][0], st["film/within_tolerance"][0]], [0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose([st["film/cv"][0], st["film/in_spec_fraction"][0]], [0.0, 1.0], atol=1e-12)
     # out-of-range values take the end colours of the fixed map
     np.testing.assert_array_equal(film_colors(np.array([-5.0, 90.0]), 0.0, 40.0),
                                   film_colors(np.array([0.0, 40.0]), 0.0, 40.0))

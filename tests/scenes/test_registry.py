@@ -24,12 +24,13 @@ def test_builtin_scene_fields():
     assert sc.resolution_m == 0.05 and sc.repair_report is None and sc.scene_file.endswith("sphere_cap.toml")
     assert sc.panel_labels.shape == (sc.surface.n_faces,) and not sc.panel_labels.flags.writeable
     assert sc.panels == ["cap"] and sc.panel_areas()["cap"] == pytest.approx(sc.surface.area)
-    assert sc.paint.target_thickness_um == 40.0 and sc.paint.tolerance_fraction == 0.1
-    assert set(sc.stage_config) == {"plan", "spray", "robot"}
+    assert sc.stage_config["paint"] == {"target_thickness_um": 40.0, "tolerance_fraction": 0.1}
+    assert sc.stage_config["paint_target"] == {"mode": "all"}  # a generated surface is all paint target
+    assert set(sc.stage_config) == {"paint", "paint_target", "plan", "spray", "robot"}
     assert sc.stage_config["plan"]["geodesic_curvature_limit_per_m"] == pytest.approx(2.0)  # 1 / R
     d = json.loads(dumps_json(sc.to_dict()))
     assert d["surface"]["faces"] == sc.surface.n_faces and d["panels"]["cap"]["faces"] == sc.surface.n_faces
-    assert d["paint"] == {"target_thickness_um": 40.0, "tolerance_fraction": 0.1}
+    assert d["stage_config"]["paint"] == {"target_thickness_um": 40.0, "tolerance_fraction": 0.1}
 
 
 def test_default_resolution_comes_from_the_file():
@@ -42,8 +43,8 @@ def test_generated_surfaces_are_cached_and_deterministic():
     a = scene("extruded_hole", resolution=0.06)
     b = scene("extruded_hole", resolution=0.06)
     assert a.surface is b.surface  # one Surface shared (and its cached properties)
-    a.stage_config["plan"]["standoff_m"] = 9.0  # stage tables are fresh copies per call
-    assert b.stage_config["plan"]["standoff_m"] == 0.2
+    a.stage_config["spray"]["standoff_m"] = 9.0  # stage tables are fresh copies per call
+    assert b.stage_config["spray"]["standoff_m"] == 0.2
     V, F = np.array(a.surface.vertices), np.array(a.surface.faces)
     registry.generated.cache_clear()
     c = scene("extruded_hole", resolution=0.06)
@@ -89,9 +90,9 @@ def test_mesh_scenes(tmp_path):
     assert isinstance(sc.repair_report, dict) and sc.stage_config == {}
     json.loads(dumps_json(sc.to_dict()))
     # the same mesh through a scene file, units given there, relative path
-    (tmp_path / "dome.toml").write_text('[surface]\nmesh = "dome_mm.obj"\nunits = "mm"\n[plan]\nstandoff_m = 0.2\n')
+    (tmp_path / "dome.toml").write_text('[surface]\nmesh = "dome_mm.obj"\nunits = "mm"\n[spray]\nstandoff_m = 0.2\n')
     sf = scene(tmp_path / "dome.toml")
-    assert sf.surface.n_faces == sc.surface.n_faces and sf.stage_config == {"plan": {"standoff_m": 0.2}}
+    assert sf.surface.n_faces == sc.surface.n_faces and sf.stage_config == {"spray": {"standoff_m": 0.2}}
     assert sf.source == str(path)
     with pytest.raises(InputError, match="millimetres|units"):
         scene(path)  # 1000 m across: the loader refuses metres

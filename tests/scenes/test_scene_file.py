@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from autoseg_sim.errors import InputError
-from autoseg_sim.scenes.scene_file import PaintTarget, read_scene_file
+from autoseg_sim.scenes.scene_file import read_scene_file
 
 GOOD = '''name = "dome"
 description = "a test dome"
@@ -16,7 +16,7 @@ resolution_m = 0.05
 [paint]
 target_thickness_um = 15.0
 tolerance_fraction = 0.1
-[plan]
+[spray]
 standoff_m = 0.2
 [robot]
 sides = "left"
@@ -33,21 +33,23 @@ def test_good_file(tmp_path):
     sf = read_scene_file(write(tmp_path, GOOD))
     assert sf.name == "dome" and sf.description == "a test dome"
     assert sf.surface.generator == "sphere_cap" and sf.surface.resolution_m == 0.05 and sf.surface.mesh is None
-    assert sf.paint == PaintTarget(15.0, 0.1)
-    assert sf.stage_config == {"plan": {"standoff_m": 0.2}, "robot": {"sides": "left"}}
+    assert sf.stage_config == {"paint": {"target_thickness_um": 15.0, "tolerance_fraction": 0.1},
+                               "spray": {"standoff_m": 0.2}, "robot": {"sides": "left"}}
 
 
 def test_defaults(tmp_path):
     sf = read_scene_file(write(tmp_path, '[surface]\ngenerator = "focus"\n', "car.toml"))
     assert sf.name == "car" and sf.description == "" and sf.surface.resolution_m is None
-    assert sf.paint == PaintTarget() and sf.stage_config == {}
+    assert sf.stage_config == {}
 
 
 @pytest.mark.parametrize("text, words", [
-    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = "fine"\n', ["resolution_m", "number"]),
-    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = -0.02\n', ["resolution_m", "> 0"]),
-    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = 0\n', ["resolution_m", "> 0"]),
-    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = 5.0\n', ["resolution_m", "between"]),
+    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = "fine"\n', ["resolution_m", "wrong type", "a number"]),
+    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = -0.02\n', ["resolution_m", "out of range", "[0.0001, 1] m"]),
+    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = 0\n', ["resolution_m", "out of range"]),
+    ('[surface]\ngenerator = "sphere_cap"\nresolution_m = 5.0\n', ["resolution_m", "out of range"]),
+    ('[surface]\ngenerator = "sphere_cap"\n[plan]\nstandoff_m = 0.2\n', ["[plan] standoff_m", "moved to [spray]"]),
+    ('[surface]\ngenerator = "sphere_cap"\n[pain]\nx = 1\n', ["unknown key 'pain'", "did you mean 'paint'"]),
     ('colour = "red"\n[surface]\ngenerator = "sphere_cap"\n', ["unknown key", "colour"]),
     ('[surface]\ngenerator = "sphere_cap"\nsize = 2\n', ["[surface]", "unknown key", "size"]),
     ('[surface]\ngenerator = "teapot"\n', ["unknown generator", "teapot", "focus"]),
@@ -108,5 +110,5 @@ def test_builtin_scene_files_are_valid():
         sf = read_scene_file(f)
         assert sf.name == f.stem and sf.description
         assert sf.surface.generator == f.stem
-        assert 0.15 <= sf.stage_config["plan"]["standoff_m"] <= 0.25  # NOTES.md: 150-250 mm
-        assert sf.paint.tolerance_fraction == pytest.approx(0.10)
+        assert 0.15 <= sf.stage_config["spray"]["standoff_m"] <= 0.25  # bells: 150-250 mm
+        assert sf.stage_config["paint"]["tolerance_fraction"] == pytest.approx(0.10)

@@ -230,7 +230,7 @@ def test_config_from_mapping_checks_values():
         from_mapping(GeometricConfig, {"height": "curly"}, section="geometric")
     with pytest.raises(InputError, match="merge_tolerance"):
         from_mapping(GeometricConfig, {"merge_tolerance": -1.0}, section="geometric")
-    with pytest.raises(InputError, match="unknown option 'tolerance'"):
+    with pytest.raises(InputError, match="unknown key 'tolerance'"):
         from_mapping(GeometricConfig, {"tolerance": 0.1}, section="geometric")
     with pytest.raises(InputError, match="GeometricConfig"):
         GeometricStage({"height": "rms"})

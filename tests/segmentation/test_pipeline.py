@@ -85,7 +85,7 @@ def test_config_tables_reach_the_stage_and_other_tables_are_ignored(box):
 
 
 def test_bad_config_and_stage_names_are_input_errors(box):
-    with pytest.raises(InputError, match=r"config \[geometric\]: unknown option 'smoothing'"):
+    with pytest.raises(InputError, match=r"config \[geometric\]: unknown key 'smoothing'"):
         SegmentConfig.from_tables({"geometric": {"smoothing": 2}})
     with pytest.raises(InputError, match=r"\[geometric\] must be a table"):
         SegmentConfig.from_tables({"geometric": 3})

@@ -355,7 +355,7 @@ def test_config_from_toml_table_checks_values():
         from_mapping(TopologicalConfig, {"candidate_directions": 12}, section="topological")
     with pytest.raises(InputError, match="height_function"):
         from_mapping(TopologicalConfig, {"height_function": "h3"}, section="topological")
-    with pytest.raises(InputError, match="unknown option"):
+    with pytest.raises(InputError, match="unknown key"):
         from_mapping(TopologicalConfig, {"nonsense": 1}, section="topological")
     with pytest.raises(InputError, match="planar_max_normal_angle_deg"):
         TopologicalStage(TopologicalConfig(planar_max_normal_angle_deg=-1.0))

@@ -246,7 +246,7 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     T[:3, 3] = [0.0, RAIL_Y + 2.0, 0.3]
     surf = dome.submesh(keep).surface.transformed(T)
     # slow enough that the joints need no time scaling over the convex dome
-    traj = planning.plan(surf, config={"planner": "raster", "standoff_m": 0.2, "overshoot_m": 0.1,
+    traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1,
                                        "speed_m_s": 0.5}).trajectory
     cfg = RobotConfig(sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y,
                       acceleration_limits=(1e3,) * 7, rest_at_ends=False)

@@ -1,0 +1,1 @@
+"""The built-in scene files, installed as the package data ``autoseg_sim.data.scenes`` (see pyproject.toml)."""
