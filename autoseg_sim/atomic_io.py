@@ -1,6 +1,8 @@
-"""Atomic output files: write to a temporary file beside the target, then rename.
+"""Atomic, durable output files: write to a temporary file beside the target, then rename.
 
-An interrupted run never leaves a truncated output.  JSON is written with
+The temporary file is flushed to disk (``fsync``) before the rename and the
+folder after it, so an interrupted run -- a crash, a kill, a power cut --
+leaves either the old file or the new one, never a truncated output.  JSON is written with
 sorted keys and a fixed float format so that the same input gives
 byte-identical files.
 
@@ -19,12 +21,30 @@ import io
 import json
 import math
 import os
+import re
 import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 import numpy as np
+
+
+#: The names of ``atomic_path``'s temporary files (``.<stem>.<random>.tmp<suffix>``).
+TEMPORARY_GLOB = ".*.*.tmp*"
+
+
+def remove_temporaries(folder: str | os.PathLike) -> list[str]:
+    """Remove the temporary files that a killed writer left in ``folder`` (a SIGKILL or a power cut
+    gives no chance to clean up).  Call it only while no other writer uses the folder (for a run
+    folder: holding its lock).  Returns the names removed."""
+    removed = []
+    for p in Path(folder).glob(TEMPORARY_GLOB):
+        if p.is_file() and re.fullmatch(r"\..+\.[A-Za-z0-9_]+\.tmp(\.\w+)?", p.name):
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p.name)
+    return sorted(removed)
 
 
 @contextlib.contextmanager
@@ -44,11 +64,23 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual permissions
     try:
         yield tmp_path
+        fsync_path(tmp_path)  # the bytes are on disk before the name points at them
         os.replace(tmp_path, path)
+        fsync_path(path.parent)  # and the new name is on disk too
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+
+
+def fsync_path(path: str | os.PathLike) -> None:
+    """Flush a file or a folder to disk (``os.fsync`` on a read-only descriptor)."""
+    flags = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) if Path(path).is_dir() else os.O_RDONLY
+    fd = os.open(path, flags)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -104,15 +136,18 @@ def write_json(path: str | os.PathLike, obj: Any) -> None:
 
 
 def write_npz(path: str | os.PathLike, arrays: Mapping[str, np.ndarray], compressed: bool = True,
-              compress_level: int = 1) -> None:
+              compress_level: int = 1, fingerprint: str | None = None) -> None:
     """Write a mapping of arrays as ``.npz`` atomically (readable by ``np.load``).
 
     ``compress_level`` is the zlib level when ``compressed`` (default 1: the
     arrays are mostly floats, which level 6, numpy's default, shrinks only
     about 1 % further at 2.5 times the time).  The zip entries carry a fixed
-    timestamp, so the same arrays give byte-identical files.
+    timestamp, so the same arrays give byte-identical files.  ``fingerprint``, when
+    given, is stored as the array ``fingerprint`` (what made the file, see ``job.RunDir``).
     """
     arrays = {str(k): np.asarray(v) for k, v in arrays.items()}
+    if fingerprint is not None:
+        arrays["fingerprint"] = np.array(str(fingerprint))
     if not 0 <= int(compress_level) <= 9:
         raise ValueError(f"compress_level must be in 0..9, got {compress_level!r}")
     method = zipfile.ZIP_DEFLATED if compressed else zipfile.ZIP_STORED

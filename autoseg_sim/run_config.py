@@ -107,8 +107,8 @@ def check_tables(tables: Mapping[str, Any], where: str) -> dict[str, dict[str, A
     out: dict[str, dict[str, Any]] = {}
     for name, table in tables.items():
         if name not in TABLES:
-            raise InputError(f"{where}: " + _strip(unknown_message("config", "table", name, TABLES,
-                                                                    wrap=lambda s: f"[{s}]")))
+            msg = unknown_message("", "table", name, TABLES, wrap=lambda s: f"[{s}]")
+            raise InputError(f"{where}{msg}")
         if not isinstance(table, Mapping):
             raise InputError(f"{where}: '{name}' must be a table [{name}], got {table!r}")
         cls = table_class(name)

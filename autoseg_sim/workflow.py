@@ -31,7 +31,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .atomic_io import write_json, write_npz
 from .errors import InputError
 from .job import Job, RunDir
 
@@ -80,15 +79,15 @@ def surface_step(job: Job, rd: RunDir, *, progress: Progress = _noop, picture: b
     progress("inspect", 0.0)
     pt = paint_target_for(job)
     report = surface_report(job.surface, scene=job.scene, paint_target=pt)
-    report["fingerprint"] = job.surface_fingerprint
     report["scene"]["source"] = scene_info(job)["source"]
-    write_json(rd.file("surface_report.json"), report)
+    rd.write_json("surface_report.json", report, job.surface_fingerprint)
     if picture:
         from .pictures import render_scalar_field
 
         rms = job.surface.curvature.face_rms()
         render_scalar_field(job.surface, np.log10(np.maximum(rms, 1e-3)), rd.file("curvature.png"),
                             label="log10 RMS curvature (1/m)", title=f"{job.scene.name}: RMS curvature")
+        rd.record("curvature.png", job.surface_fingerprint)
     progress("inspect", 1.0)
     return report
 
@@ -103,12 +102,10 @@ def read_segmentation(job: Job, rd: RunDir, fingerprint: str):
     from .segmentation.result import Segmentation
 
     doc = rd.matching_json("segmentation.json", fingerprint)
-    npz = rd.file("segmentation.npz")
-    if doc is None or not npz.exists():
+    arrays = rd.matching_npz("segmentation.npz", fingerprint) if doc is not None else None
+    if arrays is None:
         return None
     try:
-        with np.load(npz) as z:
-            arrays = {k: z[k] for k in z.files}
         return Segmentation.from_files(job.surface, doc, arrays)
     except (OSError, ValueError, InputError):
         return None
@@ -116,11 +113,10 @@ def read_segmentation(job: Job, rd: RunDir, fingerprint: str):
 
 def write_segmentation(job: Job, rd: RunDir, seg, fingerprint: str) -> None:
     doc = seg.to_json()
-    doc["fingerprint"] = fingerprint
     doc["scene"] = scene_info(job)
     doc["config"] = dict(seg.parameters.get("config", {}))
-    write_npz(rd.file("segmentation.npz"), seg.to_npz_arrays())
-    write_json(rd.file("segmentation.json"), doc)
+    rd.write_npz("segmentation.npz", seg.to_npz_arrays(), fingerprint)
+    rd.write_json("segmentation.json", doc, fingerprint)  # the JSON last: it makes the pair valid
 
 
 def segment_step(job: Job, rd: RunDir, stages: Sequence[str] | None = None, *, progress: Progress = _noop,
@@ -194,6 +190,12 @@ def plan_fingerprint(job: Job, planner: str) -> str:
     return f"{job.fingerprint(*PLAN_TABLES)}-{planner}"
 
 
+def simulate_fingerprint(job: Job, planner: str, use_robot: bool) -> str:
+    """What the film, the score, the recording and the pictures were made from."""
+    tables = PLAN_TABLES + ("paint_target", "robot", "score", "recording")
+    return f"{job.fingerprint(*tables)}-{planner}-{'robots' if use_robot else 'ideal'}"
+
+
 def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Progress = _noop,
               reuse: bool = True) -> PlannedRun:
     """The plan of ``job`` (from DIR when it matches, else segmented and planned)."""
@@ -206,7 +208,9 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
     fp = plan_fingerprint(job, config.planner)
     if reuse:
         doc = rd.matching_json("plan.json", fp)
-        if doc is not None and rd.file("trajectory.npz").exists() and rd.file("plan_geometry.npz").exists():
+        traj_arrays = rd.matching_npz("trajectory.npz", fp) if doc is not None else None
+        geom = rd.matching_npz("plan_geometry.npz", fp) if traj_arrays is not None else None
+        if geom is not None:
             seg = None
             ok = True
             if config.planner == "hierarchical":
@@ -214,12 +218,10 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
                 ok = seg is not None and "path" in seg.stage_names
             if ok:
                 try:
-                    traj = Trajectory.load(rd.file("trajectory.npz"))
-                    with np.load(rd.file("plan_geometry.npz")) as z:
-                        geom = {k: z[k] for k in z.files}
+                    traj = Trajectory.from_mapping(traj_arrays)
                     _note(progress, f"reusing {rd.file('plan.json')}")
                     return PlannedRun(traj, seg, doc, geom)
-                except (OSError, ValueError, InputError):
+                except (ValueError, InputError):
                     pass
     seg = None
     if config.planner == "hierarchical":
@@ -229,14 +231,13 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
                   target_thickness_um=job.config.paint.target_thickness_um)
     progress("plan", 1.0)
     doc = result.to_json()
-    doc["fingerprint"] = fp
     doc["scene"] = scene_info(job)
     geom = plan_geometry_arrays(result)
     if result.segmentation is not None:
         write_segmentation(job, rd, result.segmentation, fp)
-    result.trajectory.save(rd.file("trajectory.npz"))
-    write_npz(rd.file("plan_geometry.npz"), geom)
-    write_json(rd.file("plan.json"), doc)
+    rd.write_npz("trajectory.npz", result.trajectory.to_arrays(), fp)
+    rd.write_npz("plan_geometry.npz", geom, fp)
+    rd.write_json("plan.json", doc, fp)  # last: a plan.json names a complete plan
     return PlannedRun(result.trajectory, result.segmentation, doc, geom)
 
 
@@ -302,12 +303,13 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     doc["worst_pass_geodesic_curvature_per_m"] = max(
         (abs(p["mean_geodesic_curvature_per_m"]) for p in planned.doc.get("passes", [])), default=0.0)
     doc["geodesic_curvature_limit_per_m"] = planned.doc.get("parameters", {}).get("geodesic_curvature_limit_per_m")
-    write_npz(rd.file("thickness.npz"), sim.thickness)
+    sim_fp = simulate_fingerprint(job, planned.planner, use_robot)
+    rd.write_npz("thickness.npz", sim.thickness, sim_fp)
     if sim.replay is not None:
-        write_npz(rd.file("joints.npz"), sim.replay.joints_arrays())
-    elif rd.file("joints.npz").exists():
-        rd.file("joints.npz").unlink()  # a stale robot run must not sit beside an ideal-path score
-    write_json(rd.file("score.json"), doc)
+        rd.write_npz("joints.npz", sim.replay.joints_arrays(), sim_fp)
+    else:
+        rd.forget("joints.npz")  # a stale robot run must not sit beside an ideal-path score
+    rd.write_json("score.json", doc, sim_fp)
     target = doc["target"]["thickness_um"]
     if recording:
         progress("recording", 0.0)
@@ -328,6 +330,7 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
                         film_thickness_um=sim.deposition.keyframe_thickness_um, scalars=scalars, robots=robots,
                         spray_cone=_cone(job), film_target=job.config.paint, face_mask=pt.face_mask,
                         config=rec_cfg, name=job.scene.name)
+        rd.record("recording.rrd", sim_fp)
         progress("recording", 1.0)
     if pictures:
         progress("pictures", 0.0)
@@ -335,11 +338,13 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
 
         render_thickness(job.surface, sim.deposition.thickness_um, rd.file("thickness.png"),
                          target_thickness_um=target, title=f"{job.scene.name}: dry film ({planned.planner})")
+        rd.record("thickness.png", sim_fp)
         if planned.segmentation is not None:
             render_segmentation(planned.segmentation, rd.file("cells.png"), title=f"{job.scene.name}: cells")
         else:
             render_cells([("raster", job.surface, labels)], rd.file("cells.png"),
                          title=f"{job.scene.name}: raster planner (no segmentation)")
+        rd.record("cells.png", sim_fp)
         progress("pictures", 1.0)
     return doc
 

@@ -100,3 +100,69 @@ def test_code_fingerprint_hashes_the_package_sources(tmp_path, monkeypatch):
     assert fingerprint_of(pkg) == fp
     (pkg / "planning" / "plan.py").write_text((pkg / "planning" / "plan.py").read_text() + "\n# edited\n")
     assert fingerprint_of(pkg) != fp
+
+
+def test_a_second_run_into_a_locked_folder_is_refused(tmp_path):
+    rd = RunDir.create(tmp_path / "out")
+    with rd.locked():
+        with pytest.raises(InputError, match=r"in use by another autoseg-sim run \(pid \d+\)"):
+            with RunDir.create(tmp_path / "out").locked():
+                pass
+    with rd.locked():  # released on exit
+        pass
+
+
+def test_a_killed_holder_does_not_leave_the_folder_locked(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    code = ("import sys, time; from autoseg_sim.job import RunDir\n"
+            f"with RunDir.create({str(out)!r}).locked():\n    print('locked', flush=True); time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "locked"
+        with pytest.raises(InputError, match=f"pid {proc.pid}"):
+            with RunDir(out).locked():
+                pass
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    t0 = time.monotonic()
+    with RunDir(out).locked():
+        assert time.monotonic() - t0 < 30
+
+
+def test_manifest_records_every_output_and_matching_checks_fingerprints(tmp_path):
+    import hashlib
+    import json
+
+    import numpy as np
+
+    rd = RunDir.create(tmp_path)
+    rd.write_json("a.json", {"x": 1}, "fp1")
+    rd.write_npz("b.npz", {"y": np.ones(4)}, "fp1")
+    man = json.loads((tmp_path / "manifest.json").read_text())["files"]
+    assert set(man) == {"a.json", "b.npz"}
+    for name, e in man.items():
+        data = (tmp_path / name).read_bytes()
+        assert e == {"fingerprint": "fp1", "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    assert rd.matching_json("a.json", "fp1") == {"x": 1, "fingerprint": "fp1"}
+    assert rd.matching_json("a.json", "fp2") is None
+    assert rd.matching_npz("b.npz", "fp1")["y"].tolist() == [1.0] * 4
+    assert rd.matching_npz("b.npz", "fp2") is None
+    (tmp_path / "b.npz").write_bytes(b"PK\x03\x04 truncated")
+    assert rd.matching_npz("b.npz", "fp1") is None
+    rd.forget("a.json")
+    assert not (tmp_path / "a.json").exists()
+    assert set(json.loads((tmp_path / "manifest.json").read_text())["files"]) == {"b.npz"}
+
+
+def test_out_folder_problems_are_one_line_input_errors(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InputError, match="lies under .*which is a file"):
+        RunDir.create(tmp_path / "f" / "g" / "h")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 
 def add_job_arguments(p: argparse.ArgumentParser, *, out_required: bool = True) -> None:
@@ -19,11 +20,15 @@ def add_job_arguments(p: argparse.ArgumentParser, *, out_required: bool = True) 
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
-def job_and_dir(args):
-    """(Job, RunDir, ProgressBar) from the parsed arguments."""
+@contextlib.contextmanager
+def job_in_dir(args):
+    """``(Job, RunDir, ProgressBar)`` from the parsed arguments, with the output folder locked for
+    the duration of the command.  Every input is checked (scene, mesh, configuration) before the
+    folder is created or touched, so bad input leaves it as it was."""
     from ..job import RunDir, load_job
     from ..progress import ProgressBar
 
     job = load_job(args.source, resolution=args.resolution, units=args.units, config_path=args.config)
     rd = RunDir.create(args.out)
-    return job, rd, ProgressBar(enabled=not args.quiet)
+    with rd.locked():
+        yield job, rd, ProgressBar(enabled=not args.quiet)

@@ -38,7 +38,6 @@ def build_report(job) -> dict:
 
     pt = paint_target_from_config(job.surface, job.config.paint_target)
     report = surface_report(job.surface, scene=job.scene, paint_target=pt)
-    report["fingerprint"] = job.surface_fingerprint
     return report, pt
 
 
@@ -61,10 +60,12 @@ def run(args) -> int:
     report, _ = build_report(job)
     print(format_surface_report(report))
     if args.json:
-        write_json(args.json, report)
+        write_json(args.json, {**report, "fingerprint": job.surface_fingerprint})
     if args.out:
         rd = RunDir.create(args.out)
-        write_json(rd.file("surface_report.json"), report)
-        write_curvature_picture(job.surface, rd.file("curvature.png"))
+        with rd.locked():
+            rd.write_json("surface_report.json", report, job.surface_fingerprint)
+            write_curvature_picture(job.surface, rd.file("curvature.png"))
+            rd.record("curvature.png", job.surface_fingerprint)
         print(f"wrote {rd.file('surface_report.json')} and {rd.file('curvature.png')}")
     return 0

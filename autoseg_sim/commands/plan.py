@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_job_arguments, job_and_dir
+from ._common import add_job_arguments, job_in_dir
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -44,11 +44,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from ..workflow import plan_step
 
-    job, rd, bar = job_and_dir(args)
-    planned = plan_step(job, rd, args.planner, progress=bar)
-    t = planned.doc.get("totals", {})
-    extra = f" and {rd.file('segmentation.json')}" if planned.segmentation is not None else ""
-    print(f"wrote {rd.file('plan.json')}, {rd.file('trajectory.npz')}{extra}: {planned.planner}, "
-          f"{t.get('cells')} cells, {t.get('passes')} passes, {t.get('duration_s', 0):.1f} s "
-          f"({t.get('spray_time_s', 0):.1f} s spraying)")
+    with job_in_dir(args) as (job, rd, bar):
+        planned = plan_step(job, rd, args.planner, progress=bar)
+        t = planned.doc.get("totals", {})
+        extra = f" and {rd.file('segmentation.json')}" if planned.segmentation is not None else ""
+        print(f"wrote {rd.file('plan.json')}, {rd.file('trajectory.npz')}{extra}: {planned.planner}, "
+              f"{t.get('cells')} cells, {t.get('passes')} passes, {t.get('duration_s', 0):.1f} s "
+              f"({t.get('spray_time_s', 0):.1f} s spraying)")
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_job_arguments, job_and_dir
+from ._common import add_job_arguments, job_in_dir
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -33,14 +33,13 @@ def run(args) -> int:
     from ..workflow import simulate_step, surface_step
     from .simulate import summary_line
 
-    job, rd, bar = job_and_dir(args)
-    if args.fresh:
-        for name in ("segmentation.json", "plan.json"):
-            if rd.file(name).exists():
-                rd.file(name).unlink()
-    surface_step(job, rd, progress=bar)
-    doc = simulate_step(job, rd, planner=args.planner, use_robot=not args.no_robot, progress=bar)
-    print(f"{job.scene.name}: {doc['cells']} cells, {doc['passes']} passes; {summary_line(doc)}")
-    print(f"recording: {rd.file('recording.rrd')}  (open with: autoseg-sim view {rd.path})")
-    print(f"pictures:  {rd.file('thickness.png')}, {rd.file('cells.png')}")
+    with job_in_dir(args) as (job, rd, bar):
+        if args.fresh:
+            for name in ("segmentation.json", "plan.json"):
+                rd.forget(name)
+        surface_step(job, rd, progress=bar)
+        doc = simulate_step(job, rd, planner=args.planner, use_robot=not args.no_robot, progress=bar)
+        print(f"{job.scene.name}: {doc['cells']} cells, {doc['passes']} passes; {summary_line(doc)}")
+        print(f"recording: {rd.file('recording.rrd')}  (open with: autoseg-sim view {rd.path})")
+        print(f"pictures:  {rd.file('thickness.png')}, {rd.file('cells.png')}")
     return 0

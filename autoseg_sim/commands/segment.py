@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_job_arguments, job_and_dir
+from ._common import add_job_arguments, job_in_dir
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -42,8 +42,8 @@ def run(args) -> int:
     stages = None
     if args.stages is not None:
         stages = [x.strip() for x in args.stages.split(",") if x.strip()]
-    job, rd, bar = job_and_dir(args)
-    seg = segment_step(job, rd, stages, progress=bar)
-    cells = ", ".join(f"{s.name} {s.n_cells} cells" for s in seg.stages)
-    print(f"wrote {rd.file('segmentation.json')} and {rd.file('segmentation.npz')}: {cells}")
+    with job_in_dir(args) as (job, rd, bar):
+        seg = segment_step(job, rd, stages, progress=bar)
+        cells = ", ".join(f"{s.name} {s.n_cells} cells" for s in seg.stages)
+        print(f"wrote {rd.file('segmentation.json')} and {rd.file('segmentation.npz')}: {cells}")
     return 0

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_job_arguments, job_and_dir
+from ._common import add_job_arguments, job_in_dir
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -43,7 +43,7 @@ def summary_line(doc) -> str:
 def run(args) -> int:
     from ..workflow import simulate_step
 
-    job, rd, bar = job_and_dir(args)
-    doc = simulate_step(job, rd, planner=args.planner, use_robot=not args.no_robot, progress=bar)
-    print(f"wrote {rd.file('score.json')}: {summary_line(doc)}")
+    with job_in_dir(args) as (job, rd, bar):
+        doc = simulate_step(job, rd, planner=args.planner, use_robot=not args.no_robot, progress=bar)
+        print(f"wrote {rd.file('score.json')}: {summary_line(doc)}")
     return 0

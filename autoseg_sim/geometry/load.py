@@ -7,12 +7,19 @@ polygons.  ``load_surface`` scales by the file's unit, refuses input that is
 clearly wrong with a one-line ``InputError``, and repairs the mesh with
 ``autoseg_sim.geometry.repair.repair_mesh``.
 
-Refusals: a missing file, an unsupported format (by extension, or content
+Refusals: a missing file (or a loop of symbolic links), an unsupported format (by extension, or content
 trimesh cannot parse), an empty file, no vertices, no faces, NaN/inf
-coordinates, only zero-area faces, an unknown unit, and a surface whose
+coordinates, a truncated binary STL, only zero-area faces, an unknown unit, parts that lie kilometres
+apart, and a surface whose
 largest extent is above ``MAX_EXTENT_M`` or below ``MIN_EXTENT_M`` after
 scaling (with a hint at the unit that would make it about ``REFERENCE_SIZE_M``
 long, e.g. ``surface is 4600 m long: is it in millimetres? pass --units mm``).
+
+Self-intersecting faces are kept, not refused: in real exports parts pass through each other (a
+mirror through a door skin, a bumper through a wing) and each is still a surface to paint; the film
+is computed on every face as sprayed, and the occlusion test of the deposition shades whatever lies
+behind another face.  (Finding every intersecting pair would also cost more than the whole load: the
+all-pairs test of Open3D takes 13 s on 82k faces here.)
 
 Example
 -------
@@ -29,6 +36,7 @@ autoseg_sim.errors.InputError: surface is 4300 m long: is it in millimetres? pas
 """
 from __future__ import annotations
 
+import errno
 import math
 import os
 from pathlib import Path
@@ -150,16 +158,15 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     import trimesh
 
     p = Path(path)
-    if not p.exists():
-        raise InputError(f"mesh file not found: {p}")
-    if p.is_dir():
-        raise InputError(f"mesh path is a directory, not a file: {p}")
+    check_mesh_path(p)
     ext = p.suffix.lower()
     if ext not in SUPPORTED_FORMATS:
         raise InputError(f"unsupported mesh format '{ext or p.name}' of {p} (supported: {', '.join(SUPPORTED_FORMATS)})")
     fmt = SUPPORTED_FORMATS[ext]
     if p.stat().st_size == 0:
         raise InputError(f"mesh file is empty: {p}")
+    if fmt == "stl":
+        _check_binary_stl_size(p)
     try:
         loaded = trimesh.load(str(p), file_type=fmt, process=False)
         meshes, points = _collect(loaded)
@@ -179,6 +186,71 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     V = np.concatenate([V for V, _ in meshes])
     F = np.concatenate([F + o for (_, F), o in zip(meshes, offsets)])
     return V, F
+
+
+def check_mesh_path(path: str | os.PathLike) -> None:
+    """``InputError`` unless ``path`` names an existing file: a missing file, a loop of symbolic
+    links, a folder and an unreadable path each get their own message."""
+    p = Path(path)
+    try:
+        os.stat(p)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InputError(f"mesh path {p} is a loop of symbolic links") from None
+        if exc.errno == errno.ENOENT:
+            raise InputError(f"mesh file not found: {p}") from None
+        raise InputError(f"cannot read mesh file {p}: {exc.strerror or exc}") from None
+    if p.is_dir():
+        raise InputError(f"mesh path is a directory, not a file: {p}")
+
+
+def _check_binary_stl_size(p: Path) -> None:
+    """Refuse a binary STL whose size disagrees with the triangle count in its header (a truncated or
+    garbled file; trimesh would read it as an empty mesh).  An ASCII STL (``solid ...`` with a
+    ``facet``) is left to trimesh."""
+    size = p.stat().st_size
+    with p.open("rb") as fh:
+        head = fh.read(84)
+        rest = fh.read(512)
+    if head[:5].lower() == b"solid" and b"facet" in (head + rest).lower():
+        return
+    if size < 84:
+        raise InputError(f"cannot read {p} as STL: {size} bytes is shorter than a binary STL header (84 bytes)")
+    n = int.from_bytes(head[80:84], "little")
+    if size != 84 + 50 * n:
+        held = (size - 84) // 50
+        if size < 84 + 50 * n:
+            raise InputError(f"cannot read {p} as STL: truncated binary STL, its header says {n} triangles "
+                             f"but the file holds {held}")
+        raise InputError(f"cannot read {p} as STL: not a binary STL (its header says {n} triangles, "
+                         f"{84 + 50 * n} bytes, but the file has {size} bytes) and not an ASCII one")
+
+
+def _stray_parts_message(V: np.ndarray, F: np.ndarray, largest: float) -> str | None:
+    """When the surface is too large only because its parts lie far apart, say so (not a unit hint):
+    ``V`` in metres, ``F`` its faces, ``largest`` its extent.  None when one part alone is too large."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(V)
+    rows = np.repeat(F[:, 0], 2)
+    cols = F[:, 1:].ravel()
+    g = sp.coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(n, n))
+    k, lab = connected_components(g, directed=False)
+    if k < 2:
+        return None
+    used = np.unique(F.ravel())
+    lab_used = lab[used]
+    lo = np.full((k, 3), np.inf)
+    hi = np.full((k, 3), -np.inf)
+    np.minimum.at(lo, lab_used, V[used])
+    np.maximum.at(hi, lab_used, V[used])
+    ok = np.isfinite(lo).all(axis=1)
+    part = (hi[ok] - lo[ok]).max(axis=1)
+    if part.max() > MAX_EXTENT_M:
+        return None
+    return (f"surface is {largest:.0f} m long because its {int(ok.sum())} parts lie far apart "
+            f"(the largest part is {part.max():.3g} m long): remove the stray parts or export the body alone")
 
 
 def _unit_hint(largest_m: float, units: str) -> str:
@@ -230,7 +302,7 @@ def load_surface_with_report(path: str | os.PathLike, units: str = "m",
     used = V[referenced]
     largest = float((used.max(axis=0) - used.min(axis=0)).max())
     if largest > MAX_EXTENT_M:
-        raise InputError(f"surface is {largest:.0f} m long: {_unit_hint(largest, key)}")
+        raise InputError(_stray_parts_message(V, F, largest) or f"surface is {largest:.0f} m long: {_unit_hint(largest, key)}")
     if largest < MIN_EXTENT_M:
         raise InputError(f"surface is only {largest:.3g} m long: {_unit_hint(largest, key)}")
     return repair_mesh(V, F, config, name=p.stem)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.surface import Surface
+from ..geometry.load import check_mesh_path
 from . import generators
 from .scene_file import MESH_SUFFIXES, MESH_UNITS, SceneFile, read_scene_file
 
@@ -166,8 +167,7 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
     if suffix == ".toml":
         return _from_scene_file(read_scene_file(path), resolution, units)
     if suffix in MESH_SUFFIXES:
-        if not path.is_file():
-            raise InputError(f"mesh file not found: {path}")
+        check_mesh_path(path)
         return _mesh_scene(path, name=path.stem, description=f"mesh file {path.name}",
                            stage_config={}, resolution=resolution, units=units or "m", scene_file=None)
     if suffix or os.sep in text or (os.altsep and os.altsep in text):

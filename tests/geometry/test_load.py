@@ -129,7 +129,7 @@ REFUSALS = {
     "extension": (lambda d: write(d / "mesh.xyz", "1 2 3\n"), "unsupported mesh format '.xyz'"),
     "empty": (lambda d: write(d / "e.obj", ""), "empty"),
     "no vertices": (lambda d: write(d / "c.obj", "# only a comment\n"), "no vertices"),
-    "garbage stl": (lambda d: write(d / "g.stl", "this is not an stl file\n"), "no vertices"),
+    "garbage stl": (lambda d: write(d / "g.stl", "this is not an stl file\n"), "shorter than a binary STL header"),
     "garbage ply": (lambda d: write(d / "g.ply", "this is not a ply file\n"), "cannot read"),
     "garbage off": (lambda d: write(d / "g.off", "nonsense\n"), "cannot read"),
     "garbage glb": (lambda d: write(d / "g.glb", "not binary gltf"), "cannot read"),
