@@ -43,9 +43,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-for _p in (REPO, REPO / "tests" / "regression"):
-    if str(_p) not in sys.path:
-        sys.path.insert(0, str(_p))
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
 
 PLANNERS = ("hierarchical", "raster")
 SHARED_MESHES = Path(os.environ.get("AUTOSEG_SHARED_MESHES", REPO.parent / "shared" / "data" / "meshes"))
@@ -126,7 +125,7 @@ def _pct(x: Any) -> str:
 
 
 def _curv(o: Outcome) -> dict:
-    from regression_cases import pass_curvature_check
+    from autoseg_sim.regression import pass_curvature_check
 
     p = o.plan["parameters"]
     return pass_curvature_check(o.plan.get("passes", []), p["geodesic_curvature_limit_per_m"], p["min_pass_length_m"])

@@ -3,7 +3,7 @@
 
 Runs each regression case exactly as ``tests/regression/test_uniformity.py``
 does (the cases, resolutions and record layout are defined once, in
-``tests/regression/regression_cases.py``): the built-in scene at its coarse
+``autoseg_sim/regression.py``): the built-in scene at its coarse
 resolution through the whole pipeline with the hierarchical planner and the
 robots (no recording, no pictures), in a fresh temporary folder, and writes
 its record deterministically (sorted keys, 6 significant digits): scene,
@@ -32,11 +32,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-for p in (REPO, REPO / "tests" / "regression"):
-    if str(p) not in sys.path:
-        sys.path.insert(0, str(p))
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
 
-import regression_cases as rc  # noqa: E402
+import autoseg_sim.regression as rc  # noqa: E402
 
 
 from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)

@@ -80,12 +80,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError
+from .soa import aos, cross, dot, scale, soa, sub, take, unit
+from .vertex_measures import BLOCK as _BLOCK, _scatter_add, corner_areas, corner_areas_from, topology_from_faces, vertex_measures
 
 # documented defaults of curvature()
 UMBILIC_RTOL = 0.1
 FLAT_TOL = 1e-4
 MAX_FIT_RESIDUAL = 0.02
-_BLOCK = 1 << 16  # elements per block: temporaries of 512 kB stay in cache
 _PIVOT_TOL = 1e-6  # smallest LDL^T pivot of the Jacobi-scaled 5x5 fit matrix
 _MIN_POINTS = 7  # least number of neighbours for the 5-parameter fit
 _PI_LO = 1.2246467991473532e-16  # pi - math.pi
@@ -94,44 +95,6 @@ _PI_LO = 1.2246467991473532e-16  # pi - math.pi
 def _ro(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
-
-
-# --------------------------------------------------------------------------- small vector algebra
-# Vectors are tuples (x, y, z) of 1-D arrays ("structure of arrays"): contiguous
-# component arrays are several times faster than strided (k, 3) columns.
-
-def _soa(A: np.ndarray):
-    return tuple(np.ascontiguousarray(A[:, i], dtype=np.float64) for i in range(3))
-
-
-def _aos(X) -> np.ndarray:
-    return np.stack(X, axis=1)
-
-
-def _take(X, idx):
-    return (X[0][idx], X[1][idx], X[2][idx])
-
-
-def _sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _scale(a, s):
-    return (a[0] * s, a[1] * s, a[2] * s)
-
-
-def _unit(a):
-    ln = np.sqrt(_dot(a, a))
-    inv = np.divide(1.0, ln, out=np.zeros_like(ln), where=ln > 0)
-    return _scale(a, inv), ln
 
 
 def _frames(N):
@@ -146,8 +109,8 @@ def _frames(N):
     c = (np.where(use_y, N[2], np.where(use_z, -N[1], zero)),
          np.where(use_x, -N[2], np.where(use_z, N[0], zero)),
          np.where(use_x, N[1], np.where(use_y, -N[0], zero)))
-    t1, ln = _unit(c)
-    t2 = _cross(N, t1)
+    t1, ln = unit(c)
+    t2 = cross(N, t1)
     bad = ln == 0
     if bad.any():
         t1[0][bad], t1[1][bad], t1[2][bad] = 1.0, 0.0, 0.0
@@ -172,58 +135,10 @@ def tangent_frames(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     >>> np.cross(t1, t2).round(12).tolist()
     [[0.0, 0.0, 1.0]]
     """
-    t1, t2 = _frames(_soa(np.asarray(normals, dtype=np.float64).reshape(-1, 3)))
-    return _aos(t1), _aos(t2)
+    t1, t2 = _frames(soa(np.asarray(normals, dtype=np.float64).reshape(-1, 3)))
+    return aos(t1), aos(t2)
 
 
-def _corner_areas_from(l2, area):
-    """Mixed-Voronoi corner areas from squared opposite edge lengths l2[i] and face areas (lists of 1-D arrays)."""
-    bc = [l2[i] * (l2[(i + 1) % 3] + l2[(i + 2) % 3] - l2[i]) for i in range(3)]
-    obt = [b <= 0.0 for b in bc]  # corner i is obtuse (or right) when its circumcentre weight is <= 0
-    any_obt = obt[0] | obt[1] | obt[2]
-    s = bc[0] + bc[1] + bc[2]
-    ok = (area > 0) & ~any_obt
-    scale = np.divide(0.5 * area, s, out=np.zeros_like(area), where=ok & (s > 0))
-    out = []
-    for i in range(3):
-        voronoi = scale * (bc[(i + 1) % 3] + bc[(i + 2) % 3])
-        mixed = np.where(obt[i], 0.5 * area, 0.25 * area)
-        out.append(np.where(any_obt & (area > 0), mixed, voronoi))
-    return out
-
-
-def corner_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Mixed-Voronoi area of each face corner (Meyer et al. 2003), m^2.
-
-    The per-corner parts of ``Surface.vertex_areas``: summed over the faces
-    around a vertex they give its mixed Voronoi area, and the three corners of
-    a face add up to its area.
-
-    Parameters
-    ----------
-    V : (n, 3) float64, metres;  F : (m, 3) int64
-
-    Returns
-    -------
-    (m, 3) float64, m^2 (zero for degenerate faces).
-
-    Example
-    -------
-    >>> V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
-    >>> corner_areas(V, np.array([[0, 1, 2]])).tolist()
-    [[0.25, 0.125, 0.125]]
-    """
-    Vs = _soa(np.asarray(V, dtype=np.float64))
-    F = np.asarray(F, dtype=np.int64)
-    P = [_take(Vs, F[:, i]) for i in range(3)]
-    E = [_sub(P[(i + 2) % 3], P[(i + 1) % 3]) for i in range(3)]
-    l2 = [_dot(e, e) for e in E]
-    c = _cross(E[0], E[1])
-    area = 0.5 * np.sqrt(_dot(c, c))
-    return np.stack(_corner_areas_from(l2, area), axis=1)
-
-
-# --------------------------------------------------------------------------- normals by quadric fit
 def _ldl_solve5(M, r, cnt):
     """Solve batches of 5x5 normal equations ``M x = r`` (lists M[i][j], r[i] of 1-D arrays) by LDL^T.
 
@@ -281,14 +196,14 @@ def _fit_rows(Vs, N0, T1, T2, inv_h, start, stop, indptr, indices):
 
     ih = inv_h[sl]
     vi = (Vs[0][sl], Vs[1][sl], Vs[2][sl])
-    vj = _take(Vs, dst)
+    vj = take(Vs, dst)
 
     def local(X):
         # (V_j - V_i) . X_i / h_i, computed as V_j . (X_i / h_i) - V_i . (X_i / h_i)
         # (the vertices are centred on the surface, so the cancellation costs few digits)
         xs = (X[0][sl] * ih, X[1][sl] * ih, X[2][sl] * ih)
-        return _dot(vj, (np.repeat(xs[0], cnt), np.repeat(xs[1], cnt), np.repeat(xs[2], cnt))) \
-            - np.repeat(_dot(vi, xs), cnt)
+        return dot(vj, (np.repeat(xs[0], cnt), np.repeat(xs[1], cnt), np.repeat(xs[2], cnt))) \
+            - np.repeat(dot(vi, xs), cnt)
 
     x, y, z = local(T1), local(T2), local(N0)
     W = np.empty((18, p))
@@ -330,14 +245,14 @@ def _fit_rows(Vs, N0, T1, T2, inv_h, start, stop, indptr, indices):
     n = (N0[0][sl] - a * T1[0][sl] - b * T2[0][sl],
          N0[1][sl] - a * T1[1][sl] - b * T2[1][sl],
          N0[2][sl] - a * T1[2][sl] - b * T2[2][sl])
-    n, _ = _unit(n)
+    n, _ = unit(n)
     return n, ok, np.where(ok, resid, np.inf)
 
 
 def _fit_normals(V, N0, A, h, max_residual, block_pairs=_BLOCK):
     nv = len(V)
-    Vs = _soa(V - 0.5 * (V.min(axis=0) + V.max(axis=0)))
-    N0s = _soa(N0)
+    Vs = soa(V - 0.5 * (V.min(axis=0) + V.max(axis=0)))
+    N0s = soa(N0)
     T1, T2 = _frames(N0s)
     inv_h = 1.0 / np.where(h > 0, h, 1.0)
     A = sp.csr_matrix(A, dtype=np.int32, copy=True)
@@ -359,111 +274,11 @@ def _fit_normals(V, N0, A, h, max_residual, block_pairs=_BLOCK):
         okv[start:stop] = ok
         resid[start:stop] = res
         start = stop
-    good0 = _dot(N0s, N0s) > 0.25
+    good0 = dot(N0s, N0s) > 0.25
     accept = okv & good0 & (resid <= max_residual)
     N = np.array(N0, dtype=np.float64, copy=True)
-    N[accept] = _aos(out)[accept]
+    N[accept] = aos(out)[accept]
     return N, resid
-
-
-def _scatter_add(acc, idx, w):
-    """acc[idx] += w for one block, summed over the block's index range only (cheap on coherent meshes)."""
-    lo = int(idx.min())
-    hi = int(idx.max()) + 1
-    acc[lo:hi] += np.bincount(idx - lo, weights=w, minlength=hi - lo)
-
-
-def vertex_measures(V: np.ndarray, F: np.ndarray, *, block: int = _BLOCK):
-    """Per-vertex sums over the face corners: angles, angle-weighted normal, mixed Voronoi area, edge length.
-
-    One blocked pass over the faces.  The corner angle is
-    ``arctan2(2 * face area, a . b)`` for the two edges ``a, b`` leaving the
-    corner, so the three angles of a face sum to pi up to rounding (which is
-    what makes the discrete Gauss-Bonnet theorem exact).  The results equal
-    ``Surface.corner_angles`` summed per vertex, ``Surface.vertex_normals``
-    and ``Surface.vertex_areas`` up to rounding, computed several times faster.
-
-    Parameters
-    ----------
-    V : (n, 3) float64, metres;  F : (m, 3) int64
-    block : int, faces per block (speed only)
-
-    Returns
-    -------
-    angle_sum : (n,) radians, sum of the corner angles at each vertex
-    normals : (n, 3) unit angle-weighted normals (zero where no face has area)
-    area : (n,) m^2, mixed Voronoi area (Meyer et al. 2003)
-    edge_length : (n,) metres, mean length of the edges of the faces around
-        each vertex (an edge counted once per face; 0 at unreferenced vertices)
-
-    Example
-    -------
-    >>> V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
-    >>> a, n, A, h = vertex_measures(V, np.array([[0, 1, 2]]))
-    >>> np.degrees(a).round(6).tolist(), n[0].tolist(), A.tolist()
-    ([90.0, 45.0, 45.0], [0.0, 0.0, 1.0], [0.25, 0.125, 0.125])
-    """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    nv, m = len(V), len(F)
-    Vs = _soa(V)
-    ang_sum = np.zeros(nv)
-    nacc = [np.zeros(nv) for _ in range(3)]
-    area = np.zeros(nv)
-    lsum = np.zeros(nv)
-    lcnt = np.zeros(nv)
-    for s0 in range(0, m, block):
-        s1 = min(m, s0 + block)
-        idx = [np.ascontiguousarray(F[s0:s1, i]) for i in range(3)]
-        P = [_take(Vs, i) for i in idx]
-        E = [_sub(P[2], P[1]), _sub(P[0], P[2]), _sub(P[1], P[0])]  # E[i] is opposite corner i
-        nf, dbl = _unit(_cross(E[0], E[1]))
-        l2 = [_dot(e, e) for e in E]
-        ln = [np.sqrt(x) for x in l2]
-        # corner i: edges to the other corners are E[i+2] and -E[i+1]
-        dots = [-_dot(E[2], E[1]), -_dot(E[0], E[2]), -_dot(E[1], E[0])]
-        ca = _corner_areas_from(l2, 0.5 * dbl)
-        for i in range(3):
-            vi = idx[i]
-            ang = np.arctan2(dbl, dots[i])
-            _scatter_add(ang_sum, vi, ang)
-            for c in range(3):
-                _scatter_add(nacc[c], vi, ang * nf[c])
-            _scatter_add(area, vi, ca[i])
-            _scatter_add(lsum, vi, ln[(i + 1) % 3] + ln[(i + 2) % 3])
-            _scatter_add(lcnt, vi, np.full(len(vi), 2.0))
-    normals, _ = _unit(tuple(nacc))
-    edge_length = np.divide(lsum, lcnt, out=np.zeros(nv), where=lcnt > 0)
-    return ang_sum, _aos(normals), area, edge_length
-
-
-def _topology_from_faces(F: np.ndarray, nv: int):
-    """Vertex adjacency (CSR 0/1, int32), boundary-edge count per vertex and V - E + F from the faces.
-
-    Equal to ``Surface.vertex_adjacency``, the per-vertex count of
-    ``Surface.boundary_edges`` and ``Surface.euler_characteristic`` (an edge
-    with one face is a boundary edge; a face with a repeated index gives a
-    self-edge, counted as Surface counts it), without a global sort.
-    """
-    m = len(F)
-    i = F.ravel()
-    j = np.roll(F, -1, axis=1).ravel()
-    H = sp.csr_matrix((np.ones(3 * m, dtype=np.int32), (i, j)), shape=(nv, nv))
-    S = (H + H.T).tocsr()
-    S.sum_duplicates()
-    rows = np.repeat(np.arange(nv), np.diff(S.indptr))
-    diag = rows == S.indices
-    # faces per edge: S_ij for i != j; a self-edge (a, a) of k faces has S_aa = 2 k
-    faces_on_edge = np.where(diag, S.data // 2, S.data)
-    bnd = faces_on_edge == 1
-    nb = np.bincount(rows[bnd], minlength=nv) + np.bincount(rows[bnd & diag], minlength=nv)
-    n_edges = int((S.nnz - diag.sum()) // 2 + diag.sum())
-    used = np.zeros(nv, dtype=bool)
-    used[i] = True
-    chi = int(used.sum()) - n_edges + m
-    A = S.copy()
-    A.data[:] = 1
-    return A, nb.astype(np.int64), chi
 
 
 def _topology(surface):
@@ -474,7 +289,7 @@ def _topology(surface):
         nb = np.bincount(be.ravel(), minlength=surface.n_vertices) if len(be) else \
             np.zeros(surface.n_vertices, dtype=np.int64)
         return surface.vertex_adjacency, nb, int(surface.euler_characteristic)
-    return _topology_from_faces(surface.faces, surface.n_vertices)
+    return topology_from_faces(surface.faces, surface.n_vertices)
 
 
 def fitted_vertex_normals(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *,
@@ -527,7 +342,7 @@ def fitted_vertex_normals(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *,
     nv = len(V)
     if N0.shape != V.shape:
         raise InputError(f"normals have shape {N0.shape}, expected {V.shape}")
-    A = _topology_from_faces(F, nv)[0] if adjacency is None else adjacency
+    A = topology_from_faces(F, nv)[0] if adjacency is None else adjacency
     h = vertex_measures(V, F)[3]
     N, resid = _fit_normals(V, N0, A, h, max_residual)
     return (N, resid) if return_residual else N
@@ -572,7 +387,7 @@ def curvature_tensor(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *, weigh
         weights = np.asarray(weights, dtype=np.float64)
         if weights.shape != F.shape:
             raise InputError(f"corner weights have shape {weights.shape}, expected {F.shape}")
-    Vs, Ns = _soa(V), _soa(N)
+    Vs, Ns = soa(V), soa(N)
     PU, PV = _frames(Ns)
     acc_u = np.zeros(nv)
     acc_uv = np.zeros(nv)
@@ -581,24 +396,24 @@ def curvature_tensor(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *, weigh
     for s0 in range(0, m, block):
         s1 = min(m, s0 + block)
         idx = [np.ascontiguousarray(F[s0:s1, i]) for i in range(3)]
-        P = [_take(Vs, i) for i in idx]
-        NV = [_take(Ns, i) for i in idx]
-        E = [_sub(P[2], P[1]), _sub(P[0], P[2]), _sub(P[1], P[0])]  # E[j] = P[prev j] - P[next j]
-        t, le = _unit(E[0])
-        nf, lnf = _unit(_cross(E[0], E[1]))
-        b = _cross(nf, t)
+        P = [take(Vs, i) for i in idx]
+        NV = [take(Ns, i) for i in idx]
+        E = [sub(P[2], P[1]), sub(P[0], P[2]), sub(P[1], P[0])]  # E[j] = P[prev j] - P[next j]
+        t, le = unit(E[0])
+        nf, lnf = unit(cross(E[0], E[1]))
+        b = cross(nf, t)
         w00 = w01 = w22 = m0 = m1 = m2 = 0.0
         l2 = []
         for j in range(3):
-            u = _dot(E[j], t)
-            v = _dot(E[j], b)
+            u = dot(E[j], t)
+            v = dot(E[j], b)
             l2.append(u * u + v * v)
             w00 = w00 + u * u
             w01 = w01 + u * v
             w22 = w22 + v * v
-            dn = _sub(NV[(j + 2) % 3], NV[(j + 1) % 3])
-            dnu = _dot(dn, t)
-            dnv = _dot(dn, b)
+            dn = sub(NV[(j + 2) % 3], NV[(j + 1) % 3])
+            dnu = dot(dn, t)
+            dnv = dot(dn, b)
             m0 = m0 + dnu * u
             m1 = m1 + dnu * v + dnv * u
             m2 = m2 + dnv * v
@@ -617,26 +432,26 @@ def curvature_tensor(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *, weigh
         kuv = (c01 * m0 + c11 * m1 + c12 * m2) * inv
         kv = (c02 * m0 + c12 * m1 + c22 * m2) * inv
         if weights is None:
-            W = _corner_areas_from(l2, 0.5 * lnf)
+            W = corner_areas_from(l2, 0.5 * lnf)
         else:
             W = [weights[s0:s1, j] for j in range(3)]
         for j in range(3):
             vj = idx[j]
-            pu, pv, pn = _take(PU, vj), _take(PV, vj), NV[j]
+            pu, pv, pn = take(PU, vj), take(PV, vj), NV[j]
             # rotate the vertex frame (pu, pv) about pu x pv -> nf into the face plane
             # (Rusinkiewicz's rot_coord_sys), then take its coordinates in (t, b)
-            ndot = _dot(pn, nf)
+            ndot = dot(pn, nf)
             flip = ndot <= -1.0 + 1e-12
             q = np.divide(1.0, 1.0 + ndot, out=np.zeros_like(ndot), where=~flip)
-            nt, nb = _dot(pn, t) * q, _dot(pn, b) * q
-            un, vn = _dot(pu, nf), _dot(pv, nf)
-            u1 = _dot(pu, t) - nt * un
-            v1 = _dot(pu, b) - nb * un
-            u2 = _dot(pv, t) - nt * vn
-            v2 = _dot(pv, b) - nb * vn
+            nt, nb = dot(pn, t) * q, dot(pn, b) * q
+            un, vn = dot(pu, nf), dot(pv, nf)
+            u1 = dot(pu, t) - nt * un
+            v1 = dot(pu, b) - nb * un
+            u2 = dot(pv, t) - nt * vn
+            v2 = dot(pv, b) - nb * vn
             if flip.any():
-                u1[flip], v1[flip] = -_dot(pu, t)[flip], -_dot(pu, b)[flip]
-                u2[flip], v2[flip] = -_dot(pv, t)[flip], -_dot(pv, b)[flip]
+                u1[flip], v1[flip] = -dot(pu, t)[flip], -dot(pu, b)[flip]
+                u2[flip], v2[flip] = -dot(pv, t)[flip], -dot(pv, b)[flip]
             c1 = ku * u1 * u1 + 2.0 * kuv * u1 * v1 + kv * v1 * v1
             c12 = ku * u1 * u2 + kuv * (u1 * v2 + u2 * v1) + kv * v1 * v2
             c2 = ku * u2 * u2 + 2.0 * kuv * u2 * v2 + kv * v2 * v2
@@ -657,8 +472,8 @@ def curvature_tensor(V: np.ndarray, F: np.ndarray, normals: np.ndarray, *, weigh
     k_min = mid - rad
     theta = 0.5 * np.arctan2(bb, half)
     ct, st = np.cos(theta), np.sin(theta)
-    dir_max = _aos((ct * PU[0] + st * PV[0], ct * PU[1] + st * PV[1], ct * PU[2] + st * PV[2]))
-    dir_min = _aos((ct * PV[0] - st * PU[0], ct * PV[1] - st * PU[1], ct * PV[2] - st * PU[2]))
+    dir_max = aos((ct * PU[0] + st * PV[0], ct * PU[1] + st * PV[1], ct * PU[2] + st * PV[2]))
+    dir_min = aos((ct * PV[0] - st * PU[0], ct * PV[1] - st * PU[1], ct * PV[2] - st * PU[2]))
     return k_max, k_min, dir_max, dir_min, wsum
 
 
@@ -833,9 +648,7 @@ def curvature(surface, *, normals=None, umbilic_rtol: float = UMBILIC_RTOL, flat
     >>> bool(np.allclose(c.k_max[inner], 4.0, rtol=1e-3)), bool(np.allclose(c.k_min[inner], 0.0, atol=0.03))
     (True, True)
     """
-    from .surface import Surface
-
-    if not isinstance(surface, Surface):
+    if not all(hasattr(surface, a) for a in ("vertices", "faces", "referenced", "n_vertices")):
         raise InputError(f"curvature needs a Surface, got {type(surface).__name__}")
     for name, val in (("umbilic_rtol", umbilic_rtol), ("flat_tol", flat_tol), ("max_fit_residual", max_fit_residual)):
         if isinstance(val, bool) or not isinstance(val, numbers.Real) or not math.isfinite(val) or val < 0:

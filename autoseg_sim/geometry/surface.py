@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import InputError
+from .vertex_measures import vertex_measures
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -186,43 +187,19 @@ class Surface:
         return _readonly(r)
 
     @cached_property
+    def _vertex_measures(self):
+        return vertex_measures(self._V, self._F)
+
+    @cached_property
     def vertex_normals(self) -> np.ndarray:
-        """(n, 3) unit vertex normals, face normals weighted by corner angle."""
-        w = self.corner_angles
-        n = np.zeros((self.n_vertices, 3))
-        for i in range(3):
-            np.add.at(n, self._F[:, i], self.face_normals * w[:, i : i + 1])
-        ln = np.linalg.norm(n, axis=1, keepdims=True)
-        return _readonly(np.divide(n, ln, out=np.zeros_like(n), where=ln > 0))
+        """(n, 3) unit vertex normals, face normals weighted by corner angle (``vertex_measures``)."""
+        return _readonly(self._vertex_measures[1])
 
     @cached_property
     def vertex_areas(self) -> np.ndarray:
-        """(n,) mixed Voronoi area of each vertex (Meyer et al. 2003), m^2; sums to ``area``."""
-        F = self._F
-        ang = self.corner_angles
-        L = self.edge_lengths
-        A = self.face_areas
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cot = np.cos(ang) / np.sin(ang)
-        cot = np.nan_to_num(cot, nan=0.0, posinf=0.0, neginf=0.0)
-        obtuse = ang > np.pi / 2
-        any_obtuse = obtuse.any(axis=1)
-        contrib = np.zeros(F.shape)
-        # Voronoi part for non-obtuse triangles: corner i gets 1/8 (|e_{i,i+1}|^2 cot(angle at i+2) + |e_{i,i+2}|^2 cot(angle at i+1))
-        for i in range(3):
-            j, k = (i + 1) % 3, (i + 2) % 3
-            # edge between i and j is opposite corner k; edge between i and k is opposite corner j
-            contrib[:, i] = (L[:, k] ** 2 * cot[:, k] + L[:, j] ** 2 * cot[:, j]) / 8.0
-        contrib[any_obtuse] = 0.0
-        for i in range(3):
-            m = any_obtuse & obtuse[:, i]
-            contrib[m, i] = A[m] / 2.0
-            m2 = any_obtuse & ~obtuse[:, i]
-            contrib[m2, i] = A[m2] / 4.0
-        out = np.zeros(self.n_vertices)
-        for i in range(3):
-            np.add.at(out, F[:, i], contrib[:, i])
-        return _readonly(out)
+        """(n,) mixed Voronoi area of each vertex (Meyer et al. 2003, ``vertex_measures``), m^2; sums
+        to ``area``."""
+        return _readonly(self._vertex_measures[2])
 
     @cached_property
     def vertex_faces(self) -> sp.csr_matrix:

@@ -35,7 +35,7 @@ Example
 >>> read_scene_file(p)  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-autoseg_sim.errors.InputError: scene file .../dome.toml: [surface] resolution_m = -1: must be > 0
+autoseg_sim.errors.InputError: scene file .../dome.toml: [surface] resolution_m = -1: out of range; allowed: a number in [0.0001, 1] m
 """
 from __future__ import annotations
 

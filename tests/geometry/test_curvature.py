@@ -31,7 +31,7 @@ from autoseg_sim.geometry.curvature import (
     tangent_frames,
     vertex_measures,
 )
-from autoseg_sim.geometry.curvature import _topology_from_faces
+from autoseg_sim.geometry.vertex_measures import topology_from_faces as _topology_from_faces
 from autoseg_sim.geometry.surface import Surface
 
 R_SPHERE = 1.5

@@ -1,4 +1,4 @@
-"""Fast tests of the regression rule (``regression_cases``) and of the committed baselines."""
+"""Fast tests of the regression rule (``autoseg_sim.regression``) and of the committed baselines."""
 from __future__ import annotations
 
 import copy
@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-import regression_cases as rc
-from regression_cases import (CASES, Case, compare_to_baseline, load_baseline, pass_curvature_check, record_from_run,
+import autoseg_sim.regression as rc
+from autoseg_sim.regression import (CASES, Case, compare_to_baseline, load_baseline, pass_curvature_check, record_from_run,
                               write_baseline)
 
 

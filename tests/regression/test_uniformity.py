@@ -4,7 +4,7 @@ against ``tests/baselines/<scene>.json``.
 Fails if cv grows by more than 10 % relative, in_spec_fraction or
 transfer_efficiency drops by more than 0.02, or a pass at least one spacing
 long exceeds the geodesic-curvature limit (rule and exemptions:
-``regression_cases``).  After an intended change, rewrite the baselines with
+``autoseg_sim.regression``).  After an intended change, rewrite the baselines with
 ``.venv/bin/python scripts/regenerate_baselines.py [--scenes ...]`` and review
 the diff.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from regression_cases import CASES, REGENERATE_COMMAND, baseline_path, compare_to_baseline, load_baseline, run_record
+from autoseg_sim.regression import CASES, REGENERATE_COMMAND, baseline_path, compare_to_baseline, load_baseline, run_record
 
 
 @pytest.mark.slow

@@ -1,8 +1,8 @@
 """Uniformity regression: the cases, the baseline records and the comparison rule.
 
-One definition shared by ``tests/regression/test_uniformity.py`` and
-``scripts/regenerate_baselines.py`` (which imports this file), so the tests
-and the command that rewrites the baselines always run the same thing.
+One definition shared by ``tests/regression/test_uniformity.py``,
+``scripts/regenerate_baselines.py`` and ``scripts/compare_planners.py``, so the
+tests and the command that rewrites the baselines always run the same thing.
 
 A *case* is a built-in scene at a coarse resolution, run through the whole
 pipeline (segmentation, the hierarchical planner, both robots, film, score)
@@ -43,7 +43,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-REPO = Path(__file__).resolve().parents[2]
+#: The source checkout this module sits in (the baselines live in its ``tests/baselines``).
+REPO = Path(__file__).resolve().parents[1]
 BASELINE_DIR = REPO / "tests" / "baselines"
 REGENERATE_COMMAND = ".venv/bin/python scripts/regenerate_baselines.py"
 
@@ -276,14 +277,15 @@ def run_case(case: Case, out_dir: str | Path, progress=None) -> tuple[dict[str, 
     same surface and tables already in ``out_dir`` are reused, as ``autoseg-sim run`` does;
     give a fresh folder for a fresh run.
     """
-    from autoseg_sim.job import RunDir, load_job
-    from autoseg_sim.workflow import simulate_step
+    from .job import RunDir, load_job
+    from .workflow import simulate_step
 
     job = load_job(case.scene, resolution=case.resolution_m)
     rd = RunDir.create(out_dir)
     kw = {} if progress is None else {"progress": progress}
-    score = simulate_step(job, rd, planner=case.planner, use_robot=case.use_robot, recording=False,
-                          pictures=False, **kw)
+    with rd.locked():
+        score = simulate_step(job, rd, planner=case.planner, use_robot=case.use_robot, recording=False,
+                              pictures=False, **kw)
     del score  # the file is what a user sees (floats as written)
     return (json.loads(rd.file("score.json").read_text()), json.loads(rd.file("plan.json").read_text()))
 
@@ -296,7 +298,7 @@ def run_record(case: Case, out_dir: str | Path, progress=None) -> dict[str, Any]
 
 def write_baseline(record: Mapping[str, Any], path: str | Path | None = None) -> Path:
     """Write ``record`` deterministically (sorted keys, fixed float format, atomic)."""
-    from autoseg_sim.atomic_io import write_json
+    from .atomic_io import write_json
 
     p = Path(path) if path is not None else baseline_path(record["scene"])
     write_json(p, record)

@@ -1,7 +1,0 @@
-"""Makes ``regression_cases`` importable from the regression tests (pytest runs with --import-mode=importlib)."""
-import sys
-from pathlib import Path
-
-_HERE = str(Path(__file__).resolve().parent)
-if _HERE not in sys.path:
-    sys.path.insert(0, _HERE)
