@@ -36,3 +36,9 @@ def test_the_main_modules_have_examples():
     for name in ("autoseg_sim.geometry.curvature", "autoseg_sim.geometry.load", "autoseg_sim.run_config",
                  "autoseg_sim.geometry.vertex_measures", "autoseg_sim.geometry.soa"):
         assert name in with_examples, name
+
+
+def test_docstrings_cite_sources_a_reader_has():
+    """Facts carry their source in the docstring; the team's private notes file is not one."""
+    for p in PACKAGE.rglob("*.py"):
+        assert "NOTES.md" not in p.read_text(), p

@@ -1,7 +1,8 @@
 """Ray casting against a surface with Open3D's ``RaycastingScene`` (Embree).
 
-NOTES.md measured Open3D as the fastest ray caster here (any-hit 9.2M rays/s,
-occlusion segments 1.8M/s, closest hit 2.0M/s at 1M triangles, 2 cores).
+Open3D is the fastest ray caster measured on a 2-core machine (any-hit 9.2M rays/s,
+occlusion segments 1.8M/s, closest hit 2.0M/s at 1M triangles; trimesh with embreex
+1.0M/s on one core, PyBullet's rayTestBatch 0.11M/s).
 Open3D works in float32, so the scene is stored relative to the centre of
 the surface's bounding box: coordinates stay small and rounding stays near
 1e-7 of the body size.

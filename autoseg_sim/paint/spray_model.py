@@ -7,8 +7,8 @@ normal ``n``, let ``u = x - c``, ``d = |u|``, ``theta`` the angle between
 from the bell through ``x`` crosses the reference plane at ``p``, at radius
 ``r = s0 tan(theta)`` from the axis and at distance ``d0 = s0 / cos(theta)``
 from the bell.  Paint travels along rays, so the flux through the plane
-element at ``p`` lands on the surface element at ``x`` (Conner et al. 2005;
-NOTES.md):
+element at ``p`` lands on the surface element at ``x`` (Conner et al. 2005,
+"Paint deposition modeling for trajectory planning on automotive surfaces"):
 
     rate(x) = q(r) (d0 / d)^2 cos(gamma) / cos(theta)
             = q(r) s0^2 (-u . n) / (u . a)^3          (the same, without trigonometry)

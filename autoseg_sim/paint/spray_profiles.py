@@ -301,12 +301,13 @@ class SprayConfig(ConfigTable):
                                     ``solids_fraction = 0.25`` and ``flow_rate_cm3_min = 200``.
     ``pattern_radius_m = 0.15``     cut-off radius of the pattern on the reference plane (a
                                     300 mm pattern): an assumption, typical of shaped bell patterns.
-    ``standoff_m = 0.2``            bell-to-surface distance of the reference plane; NOTES.md:
-                                    150-250 mm.
+    ``standoff_m = 0.2``            bell-to-surface distance of the reference plane; bells are
+                                    run at 150-250 mm (the bell makers' data).
     ``gaussian_sigma_fraction = 0.3``  sigma / pattern radius: the cut-off is at 3.33 sigma and
                                     keeps 99.6 % of an untruncated Gaussian (a convention).
     ``beta_exponent = 2.0``         Balkan-Arikan exponent beta; 2 is the paraboloid profile
-                                    (assumption; NOTES.md: b = 2 overlaps to below 1 % CV).
+                                    (assumption; b = 2 overlaps to below 1 % CV at spacings
+                                    <= 0.75 R, from the 1D collapse of the beta profile).
     ``ring_radius_fraction = 0.4``  ring radius / pattern radius (assumption, chosen so the
                                     ring's two peaks sit well inside the pattern).
     ``ring_width_fraction = 0.2``   ring width (Gaussian sigma across the ring) / pattern

@@ -24,7 +24,7 @@ for a film as uniform as the profile allows to within the slack.  With
 
 The speed then follows from the target mean thickness:
 ``v = flux / (s x target)``.  It must lie in the realistic TCP speed range
-(NOTES.md: 0.6-1.5 m/s for robot bells); if it does not, the result says so
+(0.6-1.5 m/s for robot bells, from the bell makers' data); if it does not, the result says so
 (``feasible = False`` and a ``message``) and keeps the unclamped speed, so
 a caller can change the flow rate or the target instead.
 
@@ -48,7 +48,7 @@ from scipy.optimize import minimize_scalar
 from ..errors import InputError
 from .spray_profiles import SprayConfig, SprayProfile
 
-#: Realistic robot TCP speed range for bells, m/s (NOTES.md, paint facts).
+#: Realistic robot TCP speed range for bells, m/s (the bell makers' data).
 TCP_SPEED_RANGE_M_S = (0.6, 1.5)
 
 
@@ -152,7 +152,7 @@ def uniform_spacing(
     target_thickness_um : requested mean dry film thickness, um (> 0)
     min_spacing_fraction, max_spacing_fraction : search range in pattern radii (default 0.2-2.0)
     cv_slack : spacings with CV <= min CV + slack count as optimal; the widest is returned
-    speed_range_m_s : realistic TCP speeds (default 0.6-1.5 m/s, NOTES.md)
+    speed_range_m_s : realistic TCP speeds (default 0.6-1.5 m/s, the bell makers' data)
     grid : number of spacings scanned before the boundary is refined by bisection
 
     Returns

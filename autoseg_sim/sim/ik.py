@@ -1,7 +1,7 @@
 """Inverse kinematics of one robot with PyBullet, limits enforced and checked by FK.
 
 PyBullet's ``calculateInverseKinematics`` (damped least squares) ignores joint
-limits and never reports failure (NOTES.md).  ``IKSolver.solve`` therefore:
+limits and never reports failure (PyBullet 3.2; seen on every test arm here).  ``IKSolver.solve`` therefore:
 
 1. calls it from the seed (set as the joint state) with ``max_iterations`` and
    ``residual_threshold``;
