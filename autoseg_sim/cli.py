@@ -17,7 +17,7 @@ import sys
 from .errors import InputError, StageError
 
 #: Sub-command modules in the order ``--help`` lists them.
-COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "view", "config")
+COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "sweep", "view", "config")
 
 
 def build_parser() -> argparse.ArgumentParser:
