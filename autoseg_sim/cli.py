@@ -17,7 +17,8 @@ import sys
 from .errors import InputError, StageError
 
 #: Sub-command modules in the order ``--help`` lists them.
-COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "sweep", "view", "config")
+COMMANDS = ("scenes", "export_scene", "inspect", "segment", "plan", "simulate", "run", "sweep", "export_program",
+            "view", "config")
 
 
 def build_parser() -> argparse.ArgumentParser:

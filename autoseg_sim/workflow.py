@@ -264,6 +264,19 @@ def _pass_lines(geom: dict[str, np.ndarray]):
     return out
 
 
+def robot_program_arrays(job: Job, rep) -> dict[str, np.ndarray]:
+    """``program.npz`` of a replay: each robot's samples, reached tool poses, spray, flow and base
+    frame (``export.program``), for ``autoseg-sim export-program``."""
+    from .export.program import programs_from_replay, programs_to_arrays
+    from .sim.booth import booth_layout
+
+    places = {pl.name: pl.world_from_rail for pl in booth_layout(job.surface.bounds, job.config.robot)}
+    programs = programs_from_replay(rep, places, job.config.spray.flow_rate_cm3_min)
+    meta = {"scene": job.scene.name, "unreachable_spraying": int(rep.report.get("unreachable_spray", 0) or 0),
+            "unreachable": int(rep.report.get("unreachable", 0) or 0)}
+    return programs_to_arrays(programs, meta)
+
+
 def _robot_animations(job: Job, rep, robot_cfg):
     from .recording.data import Rail, RobotAnimation, link_shapes_from_urdf
     from .sim.link_frames import robot_link_frames
@@ -307,8 +320,10 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     rd.write_npz("thickness.npz", sim.thickness, sim_fp)
     if sim.replay is not None:
         rd.write_npz("joints.npz", sim.replay.joints_arrays(), sim_fp)
+        rd.write_npz("program.npz", robot_program_arrays(job, sim.replay), sim_fp)
     else:
-        rd.forget("joints.npz")  # a stale robot run must not sit beside an ideal-path score
+        for name in ("joints.npz", "program.npz"):
+            rd.forget(name)  # a stale robot run must not sit beside an ideal-path score
     rd.write_json("score.json", doc, sim_fp)
     target = doc["target"]["thickness_um"]
     if recording:

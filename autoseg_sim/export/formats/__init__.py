@@ -1,0 +1,1 @@
+"""One module per robot-program format (see ``export.postprocessor``)."""
