@@ -23,6 +23,8 @@ _EXPORTS = {
     "Trajectory": "autoseg_sim.trajectory",
     "deposit": "autoseg_sim.paint.deposition",
     "score": "autoseg_sim.paint.score",
+    "run": "autoseg_sim.api",
+    "RunResult": "autoseg_sim.api",
     "InputError": "autoseg_sim.errors",
     "StageError": "autoseg_sim.errors",
 }

@@ -119,11 +119,20 @@ def load_job(target: str, resolution: float | None = None, units: str | None = N
     if units is None:
         units = surface_opts.get("units")
     sc = load_scene(target, resolution=resolution, units=units)
+    return job_from_scene(sc, config_path, target=str(target))
+
+
+def job_from_scene(sc, config_path: str | os.PathLike | Mapping[str, Any] | None = None, *,
+                   target: str | None = None) -> Job:
+    """A ``Job`` of an already made ``scenes.registry.Scene`` (its tables overlaid by ``config_path``)."""
+    from .run_config import RunConfig
+
+    where, override = _config_layer(config_path)
     scene_where = f"scene file {sc.scene_file}" if sc.scene_file else f"scene {sc.name}"
     used = {"surface": {k: v for k, v in (("resolution_m", sc.resolution_m), ("units", sc.units)) if v is not None}}
     config = RunConfig.from_layers([(scene_where, dict(sc.stage_config)), (where, override), ("surface", used)])
     fp = surface_fingerprint(sc.surface.vertices, sc.surface.faces)
-    return Job(scene=sc, config=config, surface_fingerprint=fp, target=str(target),
+    return Job(scene=sc, config=config, surface_fingerprint=fp, target=str(target if target is not None else sc.name),
                config_path=None if config_path is None or isinstance(config_path, Mapping) else str(config_path))
 
 
@@ -281,3 +290,47 @@ class RunDir:
         if doc and name in doc.get("files", {}):
             files = {k: v for k, v in doc["files"].items() if k != name}
             write_json(self.file(MANIFEST), {"files": files})
+
+
+class MemoryRunDir(RunDir):
+    """A ``RunDir`` that keeps its outputs in memory (``arrays`` and ``documents`` by file name) and
+    writes nothing: what ``autoseg_sim.run(..., out=None)`` runs the steps with.  Pictures and the
+    recording, which only exist as files, are not made with it."""
+
+    def __init__(self):
+        object.__setattr__(self, "path", Path("<memory>"))
+        object.__setattr__(self, "extra", {})
+        object.__setattr__(self, "documents", {})
+        object.__setattr__(self, "arrays", {})
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator["MemoryRunDir"]:
+        yield self
+
+    def read_json(self, name: str) -> dict[str, Any] | None:
+        doc = self.documents.get(name)
+        return None if doc is None else json.loads(json.dumps(doc))
+
+    def matching_npz(self, name: str, fingerprint: str) -> dict[str, np.ndarray] | None:
+        got = self.arrays.get(name)
+        if got is None or got[0] != fingerprint:
+            return None
+        return dict(got[1])
+
+    def _ensure_recorded(self, name: str, fingerprint: str) -> None:
+        pass
+
+    def write_json(self, name: str, doc: Mapping[str, Any], fingerprint: str) -> None:
+        from .atomic_io import dumps_json
+
+        self.documents[name] = json.loads(dumps_json({**doc, "fingerprint": fingerprint}))
+
+    def write_npz(self, name: str, arrays: Mapping[str, np.ndarray], fingerprint: str) -> None:
+        self.arrays[name] = (fingerprint, {str(k): np.asarray(v) for k, v in arrays.items()})
+
+    def record(self, name: str, fingerprint: str) -> None:
+        pass
+
+    def forget(self, name: str) -> None:
+        self.documents.pop(name, None)
+        self.arrays.pop(name, None)
