@@ -118,7 +118,7 @@ def load_job(target: str, resolution: float | None = None, units: str | None = N
         resolution = surface_opts.get("resolution_m")
     if units is None:
         units = surface_opts.get("units")
-    sc = load_scene(target, resolution=resolution, units=units)
+    sc = load_scene(target, resolution=resolution, units=units, cad_tolerance_m=surface_opts.get("cad_tolerance_m"))
     return job_from_scene(sc, config_path, target=str(target))
 
 

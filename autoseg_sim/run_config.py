@@ -84,6 +84,10 @@ class SurfaceOptions(ConfigTable):
     units: str | None = field(default=None, metadata={
         "choices": tuple(UNITS), "doc": "unit of a mesh file's coordinates",
         "computed": "the scene file's units, else m"})
+    cad_tolerance_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 0.1, "unit": "m",
+        "doc": "chord tolerance of a STEP file's tessellation (OpenCASCADE's linear deflection)",
+        "computed": "the scene file's cad_tolerance_m, else 0.001"})
 
 
 def table_class(name: str) -> type:

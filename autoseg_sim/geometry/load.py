@@ -1,6 +1,7 @@
 """Read a mesh file into a repaired ``Surface`` in metres.
 
-``read_mesh`` reads OBJ, STL, PLY, OFF and glTF 2 (GLB or GLTF) with trimesh
+``read_mesh`` reads OBJ, STL, PLY, OFF, glTF 2 (GLB or GLTF) and, with the ``cad`` extra, STEP
+(``read_step``: OpenCASCADE through trimesh and cascadio, in the file's own unit) with trimesh
 (``process=False``, so nothing is merged or dropped behind our back), keeps
 every component, applies scene transforms, and triangulates quads and
 polygons.  ``load_surface`` scales by the file's unit, refuses input that is
@@ -37,6 +38,7 @@ autoseg_sim.errors.InputError: surface is 4300 m long: is it in millimetres? pas
 from __future__ import annotations
 
 import errno
+import functools
 import math
 import os
 from pathlib import Path
@@ -49,7 +51,16 @@ from .surface import Surface
 from .units import UNIT_NAMES, UNITS, unit_scale
 
 #: File extensions read, and the trimesh file type of each.
-SUPPORTED_FORMATS = {".obj": "obj", ".stl": "stl", ".ply": "ply", ".off": "off", ".glb": "glb", ".gltf": "gltf"}
+SUPPORTED_FORMATS = {".obj": "obj", ".stl": "stl", ".ply": "ply", ".off": "off", ".glb": "glb", ".gltf": "gltf",
+                     ".step": "step", ".stp": "step"}
+
+#: Default chord tolerance of a STEP file's tessellation, metres (OpenCASCADE's linear deflection).
+CAD_TOLERANCE_M = 1e-3
+#: Default angular tolerance of a STEP file's tessellation, radians (OpenCASCADE's angular deflection).
+CAD_ANGULAR_TOLERANCE_RAD = 0.2
+#: STEP length units (the ``SI_UNIT`` prefix or ``CONVERSION_BASED_UNIT`` name) in metres.
+STEP_UNITS_M = {"": 1.0, "MILLI": 1e-3, "CENTI": 1e-2, "DECI": 1e-1, "KILO": 1e3, "MICRO": 1e-6,
+                "INCH": 0.0254, "FOOT": 0.3048}
 
 #: A surface whose largest extent (after scaling) is above this is refused as being in the wrong unit.
 MAX_EXTENT_M = 50.0
@@ -167,6 +178,9 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"mesh file is empty: {p}")
     if fmt == "stl":
         _check_binary_stl_size(p)
+    if fmt == "step":
+        V, F, _, _ = read_step(p)
+        return V, F
     try:
         loaded = trimesh.load(str(p), file_type=fmt, process=False)
         meshes, points = _collect(loaded)
@@ -186,6 +200,86 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     V = np.concatenate([V for V, _ in meshes])
     F = np.concatenate([F + o for (_, F), o in zip(meshes, offsets)])
     return V, F
+
+
+def step_length_unit_m(path: str | os.PathLike) -> float:
+    """The length unit of a STEP file in metres, from its ``LENGTH_UNIT`` entity (mm when it names none)."""
+    import re
+
+    text = Path(path).read_text(errors="replace")
+    m = re.search(r"LENGTH_UNIT\(\)[^;]*?SI_UNIT\(\s*(\.\w+\.|\$)\s*,\s*\.METRE\.\s*\)", text)
+    if m:
+        return STEP_UNITS_M.get(m.group(1).strip(".").replace("$", ""), 1.0)
+    m = re.search(r"CONVERSION_BASED_UNIT\(\s*'(\w+)'", text)
+    if m and m.group(1).upper() in STEP_UNITS_M:
+        return STEP_UNITS_M[m.group(1).upper()]
+    return 1e-3
+
+
+def read_step(path: str | os.PathLike, tolerance_m: float = CAD_TOLERANCE_M,
+              angular_tolerance_rad: float = CAD_ANGULAR_TOLERANCE_RAD):
+    """Tessellate a STEP file with OpenCASCADE (trimesh's STEP loader, the ``cascadio`` package).
+
+    Returns ``V (n, 3)`` in metres (the file's own unit converted), ``F (m, 3)``, ``body (m,)`` the
+    CAD body each face belongs to and ``names`` (one per body).  ``tolerance_m`` is the chord error
+    of the tessellation, ``angular_tolerance_rad`` its angular deflection.  ``InputError`` when the
+    ``cad`` extra (cascadio) is missing or the file cannot be read.  Results are cached per file
+    (path, size, modification time) and tolerances, so the loader's part labels cost no second read.
+    """
+    p = Path(path)
+    st = p.stat()
+    return _read_step_cached(str(p.resolve()), st.st_size, st.st_mtime_ns, float(tolerance_m),
+                             float(angular_tolerance_rad))
+
+
+@functools.lru_cache(maxsize=2)
+def _read_step_cached(path: str, size: int, mtime_ns: int, tolerance_m: float, angular_tolerance_rad: float):
+    import importlib.util
+
+    import trimesh
+
+    if importlib.util.find_spec("cascadio") is None:
+        raise InputError(f"reading STEP files needs the cad extra: pip install 'autoseg-sim[cad]' (or cascadio); "
+                         f"cannot read {path}")
+    if not (math.isfinite(tolerance_m) and tolerance_m > 0):
+        raise InputError(f"the STEP tessellation tolerance must be a positive length in metres (got {tolerance_m})")
+    unit = step_length_unit_m(path)
+    try:
+        loaded = trimesh.load(path, file_type="step", tol_linear=tolerance_m / unit,
+                              tol_angular=float(angular_tolerance_rad), merge_primitives=True)
+    except Exception as exc:  # OpenCASCADE and trimesh raise many types on malformed files
+        raise InputError(f"cannot read {path} as STEP: {_first_line(exc)}") from None
+    meshes, body, names = [], [], []
+    if isinstance(loaded, trimesh.Scene):
+        for node in sorted(loaded.graph.nodes_geometry, key=str):
+            T, geom_name = loaded.graph[node]
+            part, _ = _collect(loaded.geometry[geom_name].copy().apply_transform(np.asarray(T, float)))
+            for V, F in part:
+                body.append(np.full(len(F), len(names), np.int64))
+                meshes.append((V, F))
+            if part:
+                names.append(str(node))
+    else:
+        part, _ = _collect(loaded)
+        meshes, names = part, ["body 0"] * bool(part)
+        body = [np.zeros(len(F), np.int64) for _, F in part]
+    if not meshes:
+        raise InputError(f"STEP file {path} has no surfaces to tessellate (is it a wireframe or an empty model?)")
+    offsets = np.cumsum([0] + [len(V) for V, _ in meshes[:-1]])
+    V = np.concatenate([V for V, _ in meshes])
+    F = np.concatenate([F + o for (_, F), o in zip(meshes, offsets)])
+    for a in (V, F):
+        a.setflags(write=False)
+    return V, F, np.concatenate(body), tuple(names)
+
+
+def step_part_labels(path: str | os.PathLike, report, tolerance_m: float = CAD_TOLERANCE_M,
+                     angular_tolerance_rad: float = CAD_ANGULAR_TOLERANCE_RAD) -> np.ndarray:
+    """(m,) str: the CAD body of every face of the surface loaded from a STEP file (its repair
+    ``report``'s ``face_origin`` carries the tessellation's bodies through the repair)."""
+    _, _, body, names = read_step(path, tolerance_m, angular_tolerance_rad)
+    names = np.array([f"body {k}: {n}" for k, n in enumerate(names)])
+    return names[body[np.asarray(report.face_origin, np.int64)]]
 
 
 def check_mesh_path(path: str | os.PathLike) -> None:
@@ -269,7 +363,8 @@ def _unit_hint(largest_m: float, units: str) -> str:
 
 
 def load_surface_with_report(path: str | os.PathLike, units: str = "m",
-                             config: RepairConfig | None = None) -> tuple[Surface, RepairReport]:
+                             config: RepairConfig | None = None,
+                             cad_tolerance_m: float = CAD_TOLERANCE_M) -> tuple[Surface, RepairReport]:
     """Read, scale to metres, check and repair a mesh file.
 
     Parameters
@@ -277,6 +372,7 @@ def load_surface_with_report(path: str | os.PathLike, units: str = "m",
     path : str or path-like (see ``read_mesh`` for the formats)
     units : one of ``UNITS`` ("m", "cm", "mm", "in", "ft"), the unit of the file's coordinates
     config : RepairConfig, optional (defaults: ``RepairConfig()``)
+    cad_tolerance_m : chord tolerance of a STEP file's tessellation (``read_step``), metres
 
     Returns
     -------
@@ -291,7 +387,13 @@ def load_surface_with_report(path: str | os.PathLike, units: str = "m",
     scale = unit_scale(units)
     key = units.strip().lower()
     p = Path(path)
-    V, F = read_mesh(p)
+    if SUPPORTED_FORMATS.get(p.suffix.lower()) == "step":
+        if key != "m":
+            raise InputError(f"{p} is a STEP file, which carries its own unit; --units is for mesh files")
+        check_mesh_path(p)
+        V, F, _, _ = read_step(p, cad_tolerance_m)
+    else:
+        V, F = read_mesh(p)
     bad = int((~np.isfinite(V)).any(axis=1).sum())
     if bad:
         raise InputError(f"mesh file {p} has {bad} {'vertex' if bad == 1 else 'vertices'} with NaN or inf coordinates")

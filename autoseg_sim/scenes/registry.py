@@ -138,7 +138,8 @@ def list_scenes() -> list[tuple[str, str]]:
     return out
 
 
-def scene(name_or_path: str | os.PathLike, resolution: float | None = None, units: str | None = None) -> Scene:
+def scene(name_or_path: str | os.PathLike, resolution: float | None = None, units: str | None = None,
+          cad_tolerance_m: float | None = None) -> Scene:
     """A built-in scene, a scene file or a mesh file as a ``Scene``.
 
     Parameters
@@ -147,7 +148,8 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
     resolution : target edge length in metres; overrides the scene's ``resolution_m``
         (for a mesh: the repair's refinement target)
     units : unit of a mesh file's coordinates (m, cm, mm, in, ft); overrides the scene file's.
-        Generated scenes are in metres and accept only None or "m".
+        Generated scenes are in metres and accept only None or "m"; STEP files carry their own unit.
+    cad_tolerance_m : chord tolerance of a STEP file's tessellation, metres (default 1 mm)
 
     Raises
     ------
@@ -165,11 +167,12 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
     path = Path(text)
     suffix = path.suffix.lower()
     if suffix == ".toml":
-        return _from_scene_file(read_scene_file(path), resolution, units)
+        return _from_scene_file(read_scene_file(path), resolution, units, cad_tolerance_m)
     if suffix in MESH_SUFFIXES:
         check_mesh_path(path)
         return _mesh_scene(path, name=path.stem, description=f"mesh file {path.name}",
-                           stage_config={}, resolution=resolution, units=units or "m", scene_file=None)
+                           stage_config={}, resolution=resolution, units=units or "m", scene_file=None,
+                           cad_tolerance_m=cad_tolerance_m)
     if suffix or os.sep in text or (os.altsep and os.altsep in text):
         raise InputError(f"cannot read scene {text!r}: expected a built-in scene name, a .toml scene file or a "
                          f"mesh file ({', '.join(MESH_SUFFIXES)})")
@@ -178,17 +181,19 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
         known = [n for n, _ in list_scenes()] if scenes_dir().is_dir() else []
         raise InputError(f"unknown scene '{text}' (built-in: {', '.join(known) or 'none'}; "
                          "or give a .toml scene file or a mesh file)")
-    return _from_scene_file(read_scene_file(builtin), resolution, units)
+    return _from_scene_file(read_scene_file(builtin), resolution, units, cad_tolerance_m)
 
 
-def _from_scene_file(sf: SceneFile, resolution: float | None, units: str | None) -> Scene:
+def _from_scene_file(sf: SceneFile, resolution: float | None, units: str | None,
+                     cad_tolerance_m: float | None = None) -> Scene:
     stage_config = {k: dict(v) for k, v in sf.stage_config.items()}
     where = str(sf.path) if sf.path is not None else None
     spec = sf.surface
     if spec.mesh is not None:
         return _mesh_scene(spec.mesh, name=sf.name, description=sf.description,
                            stage_config=stage_config, resolution=resolution or spec.resolution_m,
-                           units=units or spec.units, scene_file=where)
+                           units=units or spec.units, scene_file=where,
+                           cad_tolerance_m=cad_tolerance_m or spec.cad_tolerance_m)
     if units is not None and units.strip().lower() != "m":
         raise InputError(f"scene '{sf.name}' is generated in metres: --units {units} applies to mesh files only")
     res = resolution if resolution is not None else spec.resolution_m
@@ -217,16 +222,22 @@ def generated(generator: str, resolution_m: float, params: tuple = ()) -> tuple[
 
 
 def _mesh_scene(path: Path, *, name: str, description: str, stage_config: dict,
-                resolution: float | None, units: str, scene_file: str | None) -> Scene:
-    from ..geometry.load import load_surface_with_report
+                resolution: float | None, units: str, scene_file: str | None,
+                cad_tolerance_m: float | None = None) -> Scene:
+    from ..geometry.load import CAD_TOLERANCE_M, SUPPORTED_FORMATS, load_surface_with_report, step_part_labels
 
     config = None
     if resolution is not None:
         from ..geometry.repair import RepairConfig
 
         config = RepairConfig(target_edge_length_m=float(resolution))
-    surface, report = load_surface_with_report(path, units=units.strip().lower(), config=config)
+    tol = CAD_TOLERANCE_M if cad_tolerance_m is None else float(cad_tolerance_m)
+    surface, report = load_surface_with_report(path, units=units.strip().lower(), config=config, cad_tolerance_m=tol)
     rep = report.to_dict() if hasattr(report, "to_dict") else dict(report)
-    return Scene(name=name, description=description, surface=surface, panel_labels=None,
+    parts = None
+    if SUPPORTED_FORMATS.get(Path(path).suffix.lower()) == "step":  # each CAD body is a part label
+        parts = step_part_labels(path, report, tol)
+        parts.setflags(write=False)
+    return Scene(name=name, description=description, surface=surface, panel_labels=parts,
                  stage_config=stage_config, resolution_m=resolution, source=str(path), repair_report=rep,
                  scene_file=scene_file, units=units.strip().lower())

@@ -54,11 +54,11 @@ from . import generators
 
 #: Keys of a scene file besides the run tables.
 TOP_KEYS = ("name", "description", "surface")
-SURFACE_KEYS = ("generator", "mesh", "units", "resolution_m", "params")
+SURFACE_KEYS = ("generator", "mesh", "units", "resolution_m", "params", "cad_tolerance_m")
 #: Units accepted for mesh files (metres per unit are in autoseg_sim.geometry.load).
 MESH_UNITS = tuple(UNITS)
 #: Mesh file extensions a scene may name.
-MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf")
+MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb", ".gltf", ".step", ".stp")
 
 
 @dataclass(frozen=True)
@@ -70,10 +70,12 @@ class SurfaceSpec:
     units: str = "m"
     resolution_m: float | None = None
     params: Mapping[str, Any] = field(default_factory=dict)
+    cad_tolerance_m: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"generator": self.generator, "mesh": None if self.mesh is None else str(self.mesh),
-                "units": self.units, "resolution_m": self.resolution_m, "params": dict(self.params)}
+                "units": self.units, "resolution_m": self.resolution_m, "params": dict(self.params),
+                "cad_tolerance_m": self.cad_tolerance_m}
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,7 @@ def _parse_surface(table: Any, base_dir: Path, where: str) -> SurfaceSpec:
     if (gen is None) == (mesh is None):
         raise InputError(f"{where}: [surface] needs exactly one of generator = ... or mesh = ...")
     # resolution and units are checked like the [surface] options of a --config file
-    given = {k: table[k] for k in ("resolution_m", "units") if k in table}
+    given = {k: table[k] for k in ("resolution_m", "units", "cad_tolerance_m") if k in table}
     if isinstance(given.get("units"), str):
         given["units"] = given["units"].strip().lower()
     opts = check_tables({"surface": given}, where)
@@ -156,8 +158,9 @@ def _parse_surface(table: Any, base_dir: Path, where: str) -> SurfaceSpec:
         if gen not in generators.GENERATORS:
             raise InputError(f"{where}: [surface] unknown generator '{gen}' "
                              f"(known: {', '.join(sorted(generators.GENERATORS))})")
-        if "units" in table:
-            raise InputError(f"{where}: [surface] units applies to mesh files only (generators are in metres)")
+        for key in ("units", "cad_tolerance_m"):
+            if key in table:
+                raise InputError(f"{where}: [surface] {key} applies to mesh files only (generators are in metres)")
         return SurfaceSpec(generator=gen, resolution_m=res, params=generators.check_params(gen, params, where))
     if not isinstance(mesh, str) or not mesh.strip():
         raise InputError(f"{where}: [surface] mesh = {mesh!r}: must be a file path")
@@ -172,4 +175,5 @@ def _parse_surface(table: Any, base_dir: Path, where: str) -> SurfaceSpec:
                          f"(use {', '.join(MESH_SUFFIXES)})")
     if not mesh_path.is_file():
         raise InputError(f"{where}: [surface] mesh file not found: {mesh_path}")
-    return SurfaceSpec(mesh=mesh_path, units=units, resolution_m=res)
+    return SurfaceSpec(mesh=mesh_path, units=units, resolution_m=res,
+                       cad_tolerance_m=opts["surface"].get("cad_tolerance_m"))

@@ -58,7 +58,7 @@ def test_defaults(tmp_path):
     ('[surface]\nresolution_m = 0.1\n', ["exactly one of"]),
     ('[surface]\ngenerator = "focus"\nmesh = "a.obj"\n', ["exactly one of"]),
     ('[surface]\nmesh = "missing.obj"\n', ["mesh file not found", "missing.obj"]),
-    ('[surface]\nmesh = "part.step"\n', ["unsupported format"]),
+    ('[surface]\nmesh = "part.iges"\n', ["unsupported format"]),
     ('[surface]\ngenerator = "focus"\nunits = "mm"\n', ["units", "mesh files only"]),
     ('[surface]\ngenerator = "sphere_cap"\n[surface.params]\nradius = "big"\n', ["radius", "number"]),
     ('[surface]\ngenerator = "sphere_cap"\n[surface.params]\nwheels = 4\n', ["unknown key", "wheels"]),
