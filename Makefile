@@ -32,7 +32,7 @@ $(STAMP): pyproject.toml constraints.txt
 	@$(MAKE) --no-print-directory system-deps
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,cad]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[test,cad,notebook]'
 	@touch $@
 
 demo: $(STAMP)

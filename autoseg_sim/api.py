@@ -43,6 +43,16 @@ class RunResult:
     surface: Any
     files: dict[str, Path] = field(default_factory=dict)
 
+    def show_recording(self, width: int | str = "auto", height: int | str = 600):
+        """The run's recording as a notebook widget (``recording.notebook.show_recording``; needs
+        ``out=DIR`` and the ``notebook`` extra)."""
+        from .errors import InputError
+        from .recording.notebook import show_recording
+
+        if "recording.rrd" not in self.files:
+            raise InputError("this run wrote no recording: run with out=DIR (and recording=True) to show one")
+        return show_recording(self.files["recording.rrd"], width=width, height=height)
+
 
 def _progress(progress):
     """A progress callback: the given one, a tqdm bar per step (``progress=True``, tqdm installed;

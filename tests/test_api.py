@@ -51,3 +51,13 @@ def test_bad_input_is_an_input_error():
         autoseg_sim.run("sphere_cap", robots=False, config={"plan": {"spacing_m": -1}})
     with pytest.raises(InputError, match="unknown scene"):
         autoseg_sim.run("no_such_scene", robots=False)
+
+
+def test_show_recording_in_a_notebook(tmp_path):
+    r = autoseg_sim.run("sphere_cap", out=tmp_path, robots=False, config=COARSE)
+    pytest.importorskip("rerun_notebook")
+    from rerun.notebook import Viewer
+
+    assert isinstance(r.show_recording(width=400, height=300), Viewer)
+    with pytest.raises(InputError, match="wrote no recording"):
+        autoseg_sim.run("sphere_cap", robots=False, config=COARSE).show_recording()
