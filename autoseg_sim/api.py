@@ -113,6 +113,12 @@ def run(source, out: str | os.PathLike | None = None, config: Mapping[str, Any] 
     progress : True for a progress bar (tqdm when installed), or a callback ``(step, fraction)``
 
     Raises ``InputError`` (one line) on bad input, as the command line does.
+
+    Example
+    -------
+    >>> r = run("sphere_cap", robots=False, config={"surface": {"resolution_m": 0.1}, "plan": {"planner": "raster"}})
+    >>> r.plan["planner"], r.segmentation is None, 0.0 < r.score["cv"] < 1.0
+    ('raster', True, True)
     """
     from .job import MemoryRunDir, RunDir
     from .workflow import plan_step, simulate_step, surface_step

@@ -411,5 +411,15 @@ def load_surface_with_report(path: str | os.PathLike, units: str = "m",
 
 
 def load_surface(path: str | os.PathLike, units: str = "m", config: RepairConfig | None = None) -> Surface:
-    """``load_surface_with_report`` without the report: a repaired ``Surface`` in metres."""
+    """``load_surface_with_report`` without the report: a repaired ``Surface`` in metres.
+
+    Example
+    -------
+    >>> import tempfile, pathlib, trimesh
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "hood.stl"
+    >>> _ = trimesh.creation.box(extents=(1200, 1500, 40)).export(path)
+    >>> s = load_surface(path, units="mm")
+    >>> round(s.area, 3), s.is_edge_manifold
+    (3.816, True)
+    """
     return load_surface_with_report(path, units, config)[0]

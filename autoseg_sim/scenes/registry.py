@@ -155,6 +155,12 @@ def scene(name_or_path: str | os.PathLike, resolution: float | None = None, unit
     ------
     InputError
         Unknown scene, missing or invalid file, bad resolution or units.
+
+    Example
+    -------
+    >>> sc = scene("sphere_cap", resolution=0.1)
+    >>> sc.name, sc.surface.n_faces > 100, round(float(sc.surface.extents.max()), 2) > 0.5
+    ('sphere_cap', True, True)
     """
     if resolution is not None:
         if isinstance(resolution, bool) or not isinstance(resolution, (int, float, np.integer, np.floating)) \
