@@ -28,6 +28,9 @@ ROBOT_SCORE_KEYS = (
     "unreachable_cells", "max_position_error_mm", "p95_position_error_mm", "max_angle_error_deg",
     "collisions", "collision_kinds", "time_scaling", "planned_duration_s", "cycle_time_s", "assignment",
     "split_cells", "per_robot", "unreachable_where", "collision_events", "tolerance",
+    "collisions_body", "collisions_robot", "collisions_self", "collision_margin_m", "min_joint_limit_margin_rad",
+    "rail_travel_m", "speed_held_fraction", "sprayed_slow_fraction", "flow_scaled_fraction", "flow_scaled_passes",
+    "flow_limited_passes", "flow_scaled_where", "planned_spray_time_s", "sprayed_time_s",
 )
 
 
@@ -108,7 +111,7 @@ def simulate_paint(
 
         tick("robots", 0.0)
         t0 = time.perf_counter()
-        rep = replay(surface, trajectory, cfg.robot)
+        rep = replay(surface, trajectory, cfg.robot, nominal_flow_cm3_min=spray.flow_rate_cm3_min)
         timings["replay"] = time.perf_counter() - t0
         deposited = rep.reached
         tick("robots", 1.0)

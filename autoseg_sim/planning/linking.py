@@ -277,6 +277,11 @@ def _travel_tangent(P: np.ndarray, N: np.ndarray, at_end: bool, reach: float) ->
     return -d if at_end else d
 
 
+#: Bell acceleration the overshoots leave room for, m/s^2: at 1 m/s a pass needs 12.5 cm to reach
+#: or leave its speed (the figure of issue 15 for the booth's painters).
+BELL_ACCELERATION_M_S2 = 4.0
+
+
 class CellLinker:
     """Builds the waypoints of one cell's passes (module doc)."""
 
@@ -287,8 +292,13 @@ class CellLinker:
         self.turns = 0
         self.shortened_overshoots = 0
 
-    def _overshoot_length(self, W0: np.ndarray, direction: np.ndarray) -> float:
+    def _overshoot_length(self, W0: np.ndarray, direction: np.ndarray, speed_m_s: float = 0.0) -> float:
+        """Overshoot beyond a pass end: ``overshoot_m``, at least the braking distance
+        ``v^2 / (2 a)`` of the pass speed at ``BELL_ACCELERATION_M_S2`` (so the robot reaches and
+        leaves the pass speed off the part), shortened where it would come too near the body."""
         L = self.o.overshoot_m
+        if L > 0:
+            L = max(L, speed_m_s ** 2 / (2.0 * BELL_ACCELERATION_M_S2))
         if L <= 0 or self.checker is None:
             return L
         p0 = W0[:3, 3]
@@ -339,8 +349,8 @@ class CellLinker:
         parts = [W]
         spray = [np.ones(len(W), bool)]
         seg_v = [speeds]
-        L0 = self._overshoot_length(W[0], -t0)
-        L1 = self._overshoot_length(W[-1], t1)
+        L0 = self._overshoot_length(W[0], -t0, float(speeds[0]) if len(speeds) else o.speed_m_s)
+        L1 = self._overshoot_length(W[-1], t1, float(speeds[-1]) if len(speeds) else o.speed_m_s)
         if L0 > 1e-9:  # the overshoots keep the speed of the pass end they extend
             w0 = W[0].copy()
             w0[:3, 3] -= L0 * t0

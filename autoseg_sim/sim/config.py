@@ -83,9 +83,10 @@ class RobotConfig(ConfigTable):
         "min": 0, "max": 12, "doc": "at most this many halvings of a segment by the interpolation check"})
     check_collisions: bool = field(default=True, metadata={
         "doc": "check robot links against the body, themselves and the other robot"})
-    collision_margin_m: float = field(default=0.0, metadata={
-        "min": 0.0, "max": 0.5, "unit": "m", "doc": "a contact is reported when a distance is below this "
-                                                    "(0: penetration only)"})
+    collision_margin_m: float = field(default=0.02, metadata={
+        "min": 0.0, "max": 0.5, "unit": "m", "doc": "a contact is reported when a distance is below this, so that "
+                                                    "'no collision' means at least this much air (0: penetration "
+                                                    "only)"})
     collision_step: float = field(default=0.05, metadata={
         "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
                                        "for the rail)"})
@@ -94,7 +95,24 @@ class RobotConfig(ConfigTable):
     max_reported: int = field(default=50, metadata={
         "min": 0, "max": 100000, "doc": "how many unreachable waypoints and collision events the report lists"})
 
+    hold_pass_speed: bool = field(default=True, metadata={
+        "doc": "time scaling keeps every pass at its planned speed profile and puts the slowing into turns and "
+               "air moves; a pass the robot cannot hold runs uniformly slower with its flow scaled by the same "
+               "factor (false: every segment is slowed where the limits need it, the film thickens there)"})
+    bell_flow_min_cm3_min: float = field(default=100.0, metadata={
+        "gt": 0.0, "max": 10000.0, "unit": "cm^3/min",
+        "doc": "lowest flow the bell paints with (a slowed pass is not scaled below it); 100 cm^3/min is the "
+               "lowest clearcoat flow of the rotary-bell measurements of Ray and Henshaw, J. Coat. Technol. "
+               "Res. 15(1) 41-49, 2018"})
+    bell_flow_max_cm3_min: float = field(default=1000.0, metadata={
+        "gt": 0.0, "max": 10000.0, "unit": "cm^3/min",
+        "doc": "highest flow of the bell; 1000 cm^3/min is ABB's high-flow RB1000 bell (Industrial Robot 35(2), "
+               "2008)"})
+
     def check(self) -> None:
+        if self.bell_flow_min_cm3_min >= self.bell_flow_max_cm3_min:
+            raise InputError(f"config [robot] bell_flow_min_cm3_min = {self.bell_flow_min_cm3_min}: must be below "
+                             f"bell_flow_max_cm3_min = {self.bell_flow_max_cm3_min}")
         if self.acceleration_limits and len(self.acceleration_limits) != 7:
             raise InputError(f"config [robot] acceleration_limits = {list(self.acceleration_limits)!r}: must have "
                              "7 entries (rail, joints 1-6) or be empty")

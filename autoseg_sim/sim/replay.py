@@ -22,8 +22,16 @@
 3. **Between waypoints.**  The robot moves linearly in joint space.  Where a
    spraying segment's joint-interpolated motion (checked at 1/4, 1/2, 3/4) leaves
    the tolerance, IK waypoints are inserted (halving, up to ``max_subdivisions``).
-4. **Time scaling** (``time_scaling.time_scale``) per robot to its velocity and
-   acceleration limits, over the waypoints it reaches.  Segments the robot
+4. **Time scaling** per robot to its velocity and acceleration limits, over the
+   waypoints it reaches.  With ``hold_pass_speed`` (the default) every pass keeps its
+   planned speed profile (``time_scaling.time_scale_passes``): all slowing goes into
+   the overshoots, turns and air moves, and a pass the robot cannot hold at its profile
+   runs uniformly slower by its factor ``k`` with its paint flow scaled by ``1 / k``
+   (``flow_scale`` of the reached trajectory), so its dwell and film stay as planned,
+   within the bell's flow range (``bell_flow_min_cm3_min``..``bell_flow_max_cm3_min``
+   around the nominal ``[spray]`` flow; a pass that would need less flow than the bell
+   gives is painted at the bell's lowest flow and reported as not held).  Without it,
+   ``time_scaling.time_scale`` slows any segment where the limits need it.  Segments the robot
    skips (cells of the other robot) become joint moves as fast as the limits
    allow; over its own unreachable waypoints it keeps the planned pace,
    passing them by joint interpolation between the reached neighbours (the
@@ -59,7 +67,7 @@ from ..trajectory import Trajectory
 from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
-from .time_scaling import TimeScaling, time_scale
+from .time_scaling import TimeScaling, time_scale, time_scale_passes
 from ..arrayops import sorted_unique
 
 #: Planned duration given to a joint move the robot makes between blocks it skips,
@@ -83,6 +91,7 @@ class _State:
     cell: int
     pass_id: int
     untracked_before: bool = False  # the segment ending here is not tracked within tolerance
+    flow: float = 1.0               # flow relative to the plan's (a pass run slower paints with less)
 
 
 @dataclass(frozen=True)
@@ -203,6 +212,33 @@ def _rotation_power(R: np.ndarray, f: float) -> np.ndarray:
     return np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * (K @ K)
 
 
+def _held_passes(seq: list, seg_spray: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]], np.ndarray]:
+    """The passes a robot's reached states run, for ``time_scaling.time_scale_passes``.
+
+    ``seq``: the reached ``_State`` s of one robot in order.  A segment between two of them is
+    held when it is a tracked sprayed stretch of one pass: consecutive in the plan (at most one
+    planned segment apart, inserted states included), both spraying, the planned segment
+    spraying, same cell and pass.  Returns ``pass_of_segment (len(seq) - 1,)`` (index into
+    ``keys``, -1 free), ``keys`` [(cell, pass_id)] and each pass's held length ``(P,)`` in metres.
+    """
+    m = max(len(seq) - 1, 0)
+    out = np.full(m, -1, np.int64)
+    keys: dict[tuple[int, int], int] = {}
+    lengths: list[float] = []
+    for k in range(m):
+        a, b = seq[k], seq[k + 1]
+        if not (b.pidx - a.pidx <= 1.0 + 1e-9 and a.spray and b.spray and a.cell == b.cell
+                and a.pass_id == b.pass_id and seg_spray[int(math.floor(a.pidx))] and not b.untracked_before):
+            continue
+        key = (a.cell, a.pass_id)
+        if key not in keys:
+            keys[key] = len(keys)
+            lengths.append(0.0)
+        out[k] = keys[key]
+        lengths[keys[key]] += float(np.linalg.norm(b.T_plan[:3, 3] - a.T_plan[:3, 3]))
+    return out, list(keys), np.array(lengths, float)
+
+
 def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     d = b - a
     L2 = float(d @ d)
@@ -218,6 +254,8 @@ class Replayer:
     surface : the car body (collision mesh, booth placement), or None for free space
     config : ``RobotConfig`` (the scene's ``[robot]`` table)
     body_via_file : load the body mesh through a temporary OBJ file (None = by size)
+    nominal_flow_cm3_min : the ``[spray]`` flow the plan's ``flow_scale`` refers to (None: the
+        ``SprayConfig`` default); with the bell's flow range it bounds the flow scaling of slowed passes
 
     Example
     -------
@@ -235,10 +273,17 @@ class Replayer:
     """
 
     def __init__(self, surface: Surface | None, config: RobotConfig | None = None,
-                 body_via_file: bool | None = None):
+                 body_via_file: bool | None = None, nominal_flow_cm3_min: float | None = None):
         if surface is not None and not isinstance(surface, Surface):
             raise InputError(f"replay needs a Surface (or None), got {type(surface).__name__}")
         self.config = config or RobotConfig()
+        if nominal_flow_cm3_min is None:
+            from ..paint.spray_profiles import SprayConfig
+
+            nominal_flow_cm3_min = SprayConfig().flow_rate_cm3_min
+        if not (nominal_flow_cm3_min > 0 and math.isfinite(nominal_flow_cm3_min)):
+            raise InputError(f"replay: nominal flow must be > 0 cm^3/min, got {nominal_flow_cm3_min}")
+        self.nominal_flow_cm3_min = float(nominal_flow_cm3_min)
         self.booth = Booth(surface, self.config, body_via_file=body_via_file)
         self._turret_segments = [self._turret_segment(r) for r in self.booth.robots]
 
@@ -415,6 +460,7 @@ class Replayer:
         # ---- 4. time scaling per robot, on the waypoints it reaches; the ones it does
         # not reach are passed through on the way (joint interpolation, spray off)
         scalings: list[TimeScaling] = []
+        pass_records: list[dict] = []  # the passes run slower than planned, with their flow
         gap_masks = []
         timelines = []  # per robot: (time of every state, q of every state)
         for r, seq in zip(robots, states):
@@ -434,9 +480,31 @@ class Replayer:
             skipped_by_me = np.diff(np.flatnonzero(ok)) > 1 if len(pidx) > 1 else np.zeros(0, bool)
             gap &= ~skipped_by_me  # over its own unreachable waypoints it keeps the planned pace
             dt = np.where(gap, JOINT_MOVE_DT_S, np.maximum(np.diff(tk), 1e-9))
-            sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
-                            rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
-            sc = TimeScaling(sc.time_s - sc.time_s[0], sc.dt_s, sc.planned_dt_s, sc.slowed)
+            seq_ok = [s for s, o in zip(seq, ok) if o]
+            pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
+                (np.full(len(seq_ok) - 1, -1, np.int64), [], np.zeros(0))
+            if cfg.hold_pass_speed:
+                sc = time_scale_passes(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
+                                       pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
+            else:
+                sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
+                                rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
+            sc = TimeScaling(sc.time_s - sc.time_s[0], sc.dt_s, sc.planned_dt_s, sc.slowed, sc.pass_factor)
+            # the flow of each held pass: 1 / k within the bell's range
+            flow = np.ones(len(keys))
+            if len(keys):
+                lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
+                hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
+                flow = np.where(sc.pass_factor > 1.0 + 1e-9, np.clip(1.0 / sc.pass_factor, lo, hi), 1.0)
+            flow_of = {key: float(f) for key, f in zip(keys, flow)}
+            for s_ in seq:  # every state of a scaled pass paints at its pass's flow
+                s_.flow = flow_of.get((s_.cell, s_.pass_id), 1.0)
+            pass_records += [{"robot": r.name, "cell": int(c), "pass": int(pp), "speed_factor": float(kf),
+                              "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
+                              "held": bool(abs(kf * f - 1.0) <= 1e-6),
+                              "sprayed_length_m": float(length)}
+                             for (c, pp), kf, f, length in zip(keys, sc.pass_factor, flow, lengths)
+                             if kf > 1.0 + 1e-9]
             scalings.append(sc)
             gap_masks.append(gap)
             # all states: reached ones at their scaled time, the others in between by planned time
@@ -463,10 +531,10 @@ class Replayer:
                 executed[int(pidx)] = True
         items += [(float(i), -1, -1) for i in np.flatnonzero(~executed)]
         items.sort(key=lambda it: it[0])
-        out = {k: [] for k in ("t", "T", "spray", "cell", "pass", "pidx", "robot", "ok", "pe", "ae")}
+        out = {k: [] for k in ("t", "T", "spray", "cell", "pass", "pidx", "robot", "ok", "pe", "ae", "flow")}
 
-        def emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae):
-            for k, v in zip(out, (t, T, spray, cell, pas, pidx, ri, ok, pe, ae)):
+        def emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow):
+            for k, v in zip(out, (t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)):
                 out[k].append(v)
 
         reached_index = [np.full(len(seq), -1, np.int64) for seq in states]
@@ -479,10 +547,12 @@ class Replayer:
                 T, spray, ok = s.sol.world_from_tool, s.spray and s.sol.reached, s.sol.reached
                 cell, pas, pe, ae, tpl = s.cell, s.pass_id, s.sol.position_error_m, s.sol.angle_error_deg, s.t_plan
                 cut = s.untracked_before
+                flow = s.flow * float(traj.flow_scale[min(int(math.floor(s.pidx)), n - 1)])
             else:
                 i = int(pidx)
                 T, spray, cell, pas = traj.world_from_tool[i], False, int(traj.cell_id[i]), int(traj.pass_id[i])
                 ok, pe, ae, tpl, cut = False, math.nan, math.nan, float(traj.time_s[i]), False
+                flow = float(traj.flow_scale[i])
             if prev is not None:
                 p_ri, p_k, p_spray, p_tpl = prev
                 if ri >= 0 and ri == p_ri:
@@ -493,16 +563,16 @@ class Replayer:
                     # hand-over between robots, or a segment the robot does not track: no spray on it
                     d_break = min(1e-4, 0.5 * dt)
                     t += dt - d_break
-                    emit(t, T, False, cell, pas, -1.0, -1, False, math.nan, math.nan)
+                    emit(t, T, False, cell, pas, -1.0, -1, False, math.nan, math.nan, flow)
                     breaks += 1
                     dt = d_break
                 t += dt
-            emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae)
+            emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)
             if ri >= 0:
                 reached_index[ri][k] = len(out["t"]) - 1
             prev = (ri, k, spray, tpl)
         reached = Trajectory(np.array(out["t"]), np.array(out["T"]), np.array(out["spray"]),
-                             np.array(out["cell"]), np.array(out["pass"]))
+                             np.array(out["cell"]), np.array(out["pass"]), np.array(out["flow"]))
 
         # ---- tracks: the joint trajectory of each robot (reached waypoints only)
         tracks = []
@@ -524,6 +594,8 @@ class Replayer:
                              position_error_m=np.array(out["pe"], float), angle_error_deg=np.array(out["ae"], float))
         report = self._report(traj, reached, result_arrays, tracks, gap_masks, assignment, split_cells,
                               cell_scores, unassigned, inserted, interp_max, events, coll)
+        report.update(speed_report(traj, reached, result_arrays["planned_index"], pass_records,
+                                   cfg.max_reported))
         report["untracked_segments"] = int(untracked)
         report["spray_breaks"] = int(breaks)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
@@ -615,6 +687,7 @@ class Replayer:
             Q.append(np.stack([np.interp(ts, tr.time_s, tr.q[:, j]) for j in range(tr.q.shape[1])], axis=1))
         events, pairs, kinds = [], {}, {}
         colliding = 0
+        by_kind = {"body": 0, "robot": 0, "self": 0}
         for r, Qr in zip(robots, Q):  # a robot without work stays parked
             if Qr is None:
                 r.ik.set_q(r.model.park())
@@ -626,6 +699,8 @@ class Replayer:
             if not contacts:
                 continue
             colliding += 1
+            for kind in {c.kind for c in contacts}:
+                by_kind[kind] = by_kind.get(kind, 0) + 1
             seen = set()
             for c in contacts:
                 key = (c.kind, c.robot, c.link, c.other, c.other_link)
@@ -645,9 +720,22 @@ class Replayer:
                     d.update(time_s=float(t), waypoint=int(tr.reached_index[j]),
                              planned_waypoint=float(tr.planned_index[j]))
                     events.append(d)
-        return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds}
+        return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
+                        **{f"colliding_{k}": int(v) for k, v in by_kind.items()}}
 
     # ------------------------------------------------------------ report
+    def _joint_margin(self, tracks) -> float:
+        """Smallest distance of any revolute joint from its limits over every track, rad."""
+        best = math.inf
+        for r, tr in zip(self.booth.robots, tracks):
+            if len(tr.q) == 0:
+                continue
+            m = r.model
+            arm = ~np.asarray(m.prismatic, bool)
+            lo, hi = np.asarray(m.lower)[arm], np.asarray(m.upper)[arm]
+            best = min(best, float(np.min(np.minimum(tr.q[:, arm] - lo, hi - tr.q[:, arm]))))
+        return best if math.isfinite(best) else 0.0
+
     def _report(self, traj, reached, arr, tracks, gap_masks, assignment, split_cells, cell_scores,
                 unassigned, inserted, interp_max, events, coll) -> dict:
         cfg = self.config
@@ -714,6 +802,12 @@ class Replayer:
             "max_interpolation_error_mm": float(interp_max[0] * 1e3),
             "max_interpolation_angle_deg": float(interp_max[1]),
             "collisions": int(coll["colliding"]),
+            "collisions_body": int(coll.get("colliding_body", 0)),
+            "collisions_robot": int(coll.get("colliding_robot", 0)),
+            "collisions_self": int(coll.get("colliding_self", 0)),
+            "collision_margin_m": float(cfg.collision_margin_m),
+            "min_joint_limit_margin_rad": self._joint_margin(tracks),
+            "rail_travel_m": {name: v["rail_travel_m"] for name, v in per_robot.items()},
             "collision_samples": int(coll["samples"]),
             "collision_kinds": coll["kinds"],
             "collision_pairs": coll["pairs"],
@@ -735,8 +829,63 @@ class Replayer:
         }
 
 
+def speed_report(planned: Trajectory, reached: Trajectory, planned_index: np.ndarray, slowed_passes: list[dict],
+                 max_reported: int = 50) -> dict:
+    """How well the replay holds the plan's dwell on the sprayed stretches.
+
+    ``planned_index (N,)``: the planned waypoint of each waypoint of ``reached`` (fractional for
+    inserted ones, -1 for hand-over copies).  Each planned sprayed segment collects the replayed
+    sprayed sub-segments that start on it; its dwell is time times relative flow (film per pass
+    goes with it).  ``speed_held_fraction``: the share of sprayed length whose replayed dwell is
+    within 5 % of the planned one (unexecuted stretches are not held); ``sprayed_slow_fraction``:
+    the share of sprayed segments that take more than 5 % longer than planned (flow-scaled ones
+    included); ``flow_scaled_fraction``: the share of sprayed length on passes run slower with
+    their flow scaled (``slowed_passes``, the records of the replay); the spray times, s.
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> T = np.tile(np.eye(4), (3, 1, 1)); T[:, 0, 3] = [0.0, 0.1, 0.2]
+    >>> plan = Trajectory([0.0, 0.1, 0.2], T, [True] * 3)
+    >>> slow = Trajectory([0.0, 0.2, 0.4], T, [True] * 3, flow_scale=[0.5, 0.5, 0.5])
+    >>> r = speed_report(plan, slow, np.arange(3.0), [])
+    >>> r["speed_held_fraction"], r["sprayed_slow_fraction"]     # twice as slow at half the flow
+    (1.0, 1.0)
+    """
+    n = len(planned)
+    pr = np.asarray(planned_index, float)
+    L = planned.segment_lengths_m
+    sprayed = planned.segment_spray
+    total = float(L[sprayed].sum())
+    d_plan = np.diff(planned.time_s) * planned.segment_flow_scale
+    t_rep = np.zeros(max(n - 1, 0))
+    d_rep = np.zeros(max(n - 1, 0))
+    if len(reached) > 1 and n > 1:
+        start = pr[:-1]
+        ok = (start >= 0) & reached.segment_spray
+        j = np.minimum(np.floor(start[ok]).astype(np.int64), n - 2)
+        dt = np.diff(reached.time_s)[ok]
+        np.add.at(t_rep, j, dt)
+        np.add.at(d_rep, j, dt * reached.segment_flow_scale[ok])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        held = sprayed & (np.abs(d_rep / d_plan - 1.0) <= 0.05)
+        slow = sprayed & (t_rep > 1.05 * np.diff(planned.time_s))
+    scaled_len = float(sum(r["sprayed_length_m"] for r in slowed_passes))
+    where = sorted(slowed_passes, key=lambda r: -r["speed_factor"])[:max_reported]
+    return {
+        "speed_held_fraction": float(L[held].sum() / total) if total > 0 else 1.0,
+        "sprayed_slow_fraction": float(slow.sum() / sprayed.sum()) if sprayed.any() else 0.0,
+        "flow_scaled_fraction": scaled_len / total if total > 0 else 0.0,
+        "flow_scaled_passes": int(len(slowed_passes)),
+        "flow_limited_passes": int(sum(not r["held"] for r in slowed_passes)),
+        "flow_scaled_where": where,
+        "planned_spray_time_s": float(planned.spray_time_s),
+        "sprayed_time_s": float(reached.spray_time_s),
+    }
+
+
 def replay(surface: Surface | None, trajectory: Trajectory, config: RobotConfig | None = None,
-           body_via_file: bool | None = None) -> ReplayResult:
+           body_via_file: bool | None = None, nominal_flow_cm3_min: float | None = None) -> ReplayResult:
     """One-off replay: set up the booth, replay ``trajectory``, close the booth (see ``Replayer``)."""
-    with Replayer(surface, config, body_via_file=body_via_file) as rp:
+    with Replayer(surface, config, body_via_file=body_via_file, nominal_flow_cm3_min=nominal_flow_cm3_min) as rp:
         return rp.run(trajectory)

@@ -17,7 +17,23 @@ ever stretches segments (never speeds up the plan):
    divides every ratio by the square of the stretch) guards against round-off
    and the iteration cap, so the limits always hold on return.
 
-Pure function on arrays, no PyBullet.
+Holding the passes
+------------------
+``time_scale_passes`` is the same scaling with the sprayed segments held: every
+segment of a pass (``pass_of_segment >= 0``) keeps its planned duration times
+its pass's factor ``k >= 1``, one factor per pass, so a pass runs at exactly its
+planned speed profile (``k = 1``) or uniformly slower, never with a slow-down
+of its own.  ``k`` is the smallest value the pass's own segments need (joint
+velocity ``k >= |dq| / (vmax dt)`` and, at waypoints inside the pass or where
+two passes meet, the acceleration rule, whose ratio a uniform stretch divides
+by ``k^2``).  Every other segment (overshoots, turns, air moves) is free and
+takes all the slowing: the sweeps only lower free rates, and a velocity change
+between a held and a free segment always fits the rule once the free segment
+is slow enough (the allowed change grows with its duration), so no held rate
+is ever touched.  The caller scales the paint flow of a pass with ``k > 1`` by
+``1 / k`` so that its dwell, and so its film, stays as planned.
+
+Pure functions on arrays, no PyBullet.
 
 Example
 -------
@@ -30,7 +46,7 @@ Example
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +66,8 @@ class TimeScaling:
     dt_s: np.ndarray
     planned_dt_s: np.ndarray
     slowed: np.ndarray
+    #: (P,) factor of each held pass (``time_scale_passes``; empty for ``time_scale``)
+    pass_factor: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def factor(self) -> float:
@@ -107,6 +125,31 @@ def _rate_bound(dx: np.ndarray, dp: np.ndarray, sp: float, amax: np.ndarray) -> 
     return out * (1.0 - 1e-12)
 
 
+def _checked(time_s, q, velocity_limits, acceleration_limits, planned_dt_s):
+    """Validated float arrays ``(t (n,), q (n, dof), vmax, amax, planned (n-1,))`` (InputError)."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim != 2:
+        raise InputError(f"joint trajectory q must be (n, dof), got shape {q.shape}")
+    n, dof = q.shape
+    t = np.asarray(time_s, dtype=np.float64).reshape(-1)
+    if t.shape != (n,):
+        raise InputError(f"time_s must have {n} entries, got {t.shape[0]}")
+    vmax = np.asarray(velocity_limits, dtype=np.float64).reshape(-1)
+    amax = np.asarray(acceleration_limits, dtype=np.float64).reshape(-1)
+    if vmax.shape != (dof,) or amax.shape != (dof,):
+        raise InputError(f"velocity and acceleration limits need {dof} entries")
+    if np.any(vmax <= 0) or np.any(amax <= 0):
+        raise InputError("velocity and acceleration limits must be > 0")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(t))):
+        raise InputError("joint trajectory has NaN or inf values")
+    if n < 2:
+        return t, q, vmax, amax, np.zeros(0)
+    planned = np.diff(t) if planned_dt_s is None else np.asarray(planned_dt_s, np.float64).reshape(-1)
+    if planned.shape != (n - 1,) or np.any(~(planned > 0)):
+        raise InputError("segment durations must be > 0 (time_s strictly increasing)")
+    return t, q, vmax, amax, planned
+
+
 def time_scale(time_s, q, velocity_limits, acceleration_limits, rest_at_ends: bool = True,
                planned_dt_s=None, max_iterations: int = 50, tolerance: float = 1e-9) -> TimeScaling:
     """Stretch the segments of a joint trajectory so that no joint exceeds its limits.
@@ -127,26 +170,10 @@ def time_scale(time_s, q, velocity_limits, acceleration_limits, rest_at_ends: bo
     TimeScaling with the new times; after it, |dq/dt| <= vmax (1 + tolerance) on every
     segment and every waypoint meets the acceleration rule above.
     """
-    q = np.asarray(q, dtype=np.float64)
-    if q.ndim != 2:
-        raise InputError(f"joint trajectory q must be (n, dof), got shape {q.shape}")
-    n, dof = q.shape
-    t = np.asarray(time_s, dtype=np.float64).reshape(-1)
-    if t.shape != (n,):
-        raise InputError(f"time_s must have {n} entries, got {t.shape[0]}")
-    vmax = np.asarray(velocity_limits, dtype=np.float64).reshape(-1)
-    amax = np.asarray(acceleration_limits, dtype=np.float64).reshape(-1)
-    if vmax.shape != (dof,) or amax.shape != (dof,):
-        raise InputError(f"velocity and acceleration limits need {dof} entries")
-    if np.any(vmax <= 0) or np.any(amax <= 0):
-        raise InputError("velocity and acceleration limits must be > 0")
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(t))):
-        raise InputError("joint trajectory has NaN or inf values")
+    t, q, vmax, amax, planned = _checked(time_s, q, velocity_limits, acceleration_limits, planned_dt_s)
+    n = len(q)
     if n < 2:
         return TimeScaling(t.copy(), np.zeros(0), np.zeros(0), np.zeros(0, bool))
-    planned = np.diff(t) if planned_dt_s is None else np.asarray(planned_dt_s, np.float64).reshape(-1)
-    if planned.shape != (n - 1,) or np.any(~(planned > 0)):
-        raise InputError("segment durations must be > 0 (time_s strictly increasing)")
     dq = np.diff(q, axis=0)
     # segment rates s = 1 / dt (segments per second), never faster than planned
     with np.errstate(divide="ignore"):
@@ -177,3 +204,111 @@ def time_scale(time_s, q, velocity_limits, acceleration_limits, rest_at_ends: bo
     new_t = t[0] + np.r_[0.0, np.cumsum(dt)]
     slowed = dt > planned * (1.0 + 1e-9)
     return TimeScaling(new_t, dt, planned, slowed)
+
+
+def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_segment,
+                      rest_at_ends: bool = True, planned_dt_s=None, max_iterations: int = 50,
+                      tolerance: float = 1e-9) -> TimeScaling:
+    """``time_scale`` with the passes held: each pass uniformly at its planned profile times ``k``.
+
+    Parameters
+    ----------
+    time_s, q, velocity_limits, acceleration_limits, rest_at_ends, planned_dt_s, max_iterations :
+        as ``time_scale``
+    pass_of_segment : (n-1,) int, the pass ``0..P-1`` a segment belongs to (a sprayed segment),
+        or -1 for a free segment (overshoot, turn, air move, joint move)
+
+    Returns
+    -------
+    TimeScaling whose ``pass_factor (P,)`` holds each pass's ``k >= 1``: every segment of pass
+    ``p`` lasts exactly ``k[p]`` times its planned duration; the limits hold as after
+    ``time_scale`` (module doc, "Holding the passes").
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.2, 13)
+    >>> q = np.r_[0.0, np.linspace(0.1, 1.1, 11), 1.2][:, None]        # 1 rad/s all along
+    >>> pas = np.r_[-1, np.zeros(10, int), -1]                          # 1 s pass between two free steps
+    >>> r = time_scale_passes(t, q, [2.0], [4.0], pas, rest_at_ends=True)
+    >>> r.pass_factor.tolist(), bool(np.allclose(r.dt_s[1:-1], 0.1))     # held; the ends take the braking
+    ([1.0], True)
+    >>> r = time_scale_passes(t, q, [0.5], [4.0], pas)                 # 1 rad/s needed, 0.5 allowed
+    >>> r.pass_factor.round(6).tolist(), bool(np.allclose(r.dt_s[1:-1], 0.2))
+    ([2.0], True)
+    """
+    t, q, vmax, amax, planned = _checked(time_s, q, velocity_limits, acceleration_limits, planned_dt_s)
+    n = len(q)
+    pid = np.asarray(pass_of_segment, dtype=np.int64).reshape(-1)
+    if pid.shape != (max(n - 1, 0),):
+        raise InputError(f"pass_of_segment must have {max(n - 1, 0)} entries, got {pid.shape[0]}")
+    n_pass = int(pid.max()) + 1 if len(pid) else 0
+    if n < 2:
+        return TimeScaling(t.copy(), np.zeros(0), np.zeros(0), np.zeros(0, bool), np.ones(n_pass))
+    held = pid >= 0
+    hp = np.maximum(pid, 0)
+    dq = np.diff(q, axis=0)
+    with np.errstate(divide="ignore"):
+        s_vel = np.min(np.where(dq != 0, vmax / np.abs(dq), np.inf), axis=1)
+    # 1. the factor of each pass: velocity, then the acceleration rule where only held segments meet
+    k = np.ones(n_pass)
+    need_v = np.where(np.isfinite(s_vel), (1.0 / planned) / s_vel, 0.0) * (1.0 + 1e-12)
+    np.maximum.at(k, pid[held], need_v[held])
+    left_held = np.r_[True, held]    # node i: segment i-1 (node 0: none)
+    right_held = np.r_[held, True]   # node i: segment i (node n-1: none)
+    all_held = left_held & right_held
+    if not rest_at_ends:
+        all_held[0] = all_held[-1] = False
+    for _ in range(100):
+        dt = np.where(held, planned * k[hp], planned)
+        ratio = _accel_ratio(dq, dt, amax, rest_at_ends)
+        bad = np.flatnonzero(all_held & (ratio > 1.0 + tolerance))
+        if len(bad) == 0:
+            break
+        grow = np.ones(n_pass)
+        f = np.sqrt(ratio[bad]) * (1.0 + 1e-9)
+        lb, rb = bad >= 1, bad <= n - 2
+        np.maximum.at(grow, pid[bad[lb] - 1], f[lb])
+        np.maximum.at(grow, pid[bad[rb]], f[rb])
+        k = k * grow
+    # 2. free segments: velocity limit, rest at the ends, then the sweeps over free segments only
+    s = np.where(held, 1.0 / (planned * k[hp]), np.minimum(1.0 / planned, s_vel * (1.0 - 1e-12)))
+    if rest_at_ends:
+        with np.errstate(divide="ignore"):
+            s_rest = np.sqrt(np.min(np.where(dq != 0, amax / (2.0 * np.abs(dq)), np.inf), axis=1))
+        for i in (0, n - 2):
+            if not held[i]:
+                s[i] = min(s[i], s_rest[i] * (1.0 - 1e-12))
+    free = np.flatnonzero(~held)
+    fwd = free[free >= 1]
+    bwd = free[free <= n - 3][::-1]
+    for _ in range(max_iterations):
+        before = s.copy()
+        for i in fwd:
+            s[i] = min(s[i], _rate_bound(dq[i], dq[i - 1], s[i - 1], amax))
+        for i in bwd:
+            s[i] = min(s[i], _rate_bound(dq[i], dq[i + 1], s[i + 1], amax))
+        if np.all(s >= before * (1.0 - 1e-12)):
+            break
+    dt = 1.0 / s
+    # 3. safety net on the free segments only: stretch those next to a waypoint still over the rule
+    # (the allowed velocity change grows with a free segment's duration, so this ends)
+    for _ in range(200):
+        ratio = _accel_ratio(dq, dt, amax, rest_at_ends)
+        bad = np.flatnonzero(ratio > 1.0 + tolerance)
+        if len(bad) == 0:
+            break
+        f = np.sqrt(ratio[bad]) * (1.0 + 1e-9)
+        stretch = np.ones(n - 1)
+        lb = bad >= 1
+        lb[lb] = ~held[bad[lb] - 1]
+        rb = bad <= n - 2
+        rb[rb] = ~held[bad[rb]]
+        np.maximum.at(stretch, bad[lb] - 1, f[lb])
+        np.maximum.at(stretch, bad[rb], f[rb])
+        if np.all(stretch == 1.0):
+            break
+        dt = dt * stretch
+    new_t = t[0] + np.r_[0.0, np.cumsum(dt)]
+    slowed = dt > planned * (1.0 + 1e-9)
+    return TimeScaling(new_t, dt, planned, slowed, k)

@@ -134,8 +134,11 @@ def test_joint_speeds_stay_within_limits_after_time_scaling(free):
     assert (acc / amax).max() <= 1.0 + 1e-6
     rep = res.report
     assert rep["time_scaling"]["factor"] > 1.0 and rep["cycle_time_s"] > traj.duration_s
-    # the film sees the slow-down: the reached trajectory is slower on its spraying segments
+    # the whole line is one pass run slower, its flow scaled down within the bell's range
     assert res.reached.spray_time_s > traj.spray_time_s * 1.5
+    (p,) = rep["flow_scaled_where"]
+    assert res.reached.spray_time_s == pytest.approx(p["speed_factor"] * traj.spray_time_s, rel=1e-9)
+    assert res.reached.nominal_spray_time_s == pytest.approx(p["flow_scale"] * res.reached.spray_time_s, rel=1e-9)
 
 
 @pytest.mark.parametrize("via_file", [False, True])
@@ -258,3 +261,88 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     f_robot = deposition.deposit(surf, res.reached).thickness_um
     rms = np.sqrt(np.mean((f_robot - f_plan) ** 2)) / np.sqrt(np.mean(f_plan ** 2))
     assert rms <= 0.01
+
+
+# ------------------------------------------------------------------ holding the pass speed
+def _plate() -> Surface:
+    from autoseg_sim.geometry.primitives import plane
+
+    V, F = plane(1.6, 0.6, 0.02)[:2]
+    # the rectangle stood up 2.0 m in front of the rail, facing it (normal -y), z 0.8..1.4 m
+    W = np.stack([V[:, 0] - 0.8, np.full(len(V), RAIL_Y + 2.0), V[:, 1] + 0.8], 1)
+    return Surface(W, F)
+
+
+def _plate_pass(swing_deg: float, width_m: float, speed=1.0, L=0.8, overshoot=0.05, step=0.02) -> Trajectory:
+    """One pass along x, 0.2 m in front of the plate at z = 1.1 m, overshoots without spray; the spray
+    axis tilts by ``swing_deg`` (about x) over the middle ``width_m`` of the pass."""
+    x = np.r_[-L / 2 - overshoot, np.arange(-L / 2, L / 2 + 1e-9, step), L / 2 + overshoot]
+    n = len(x)
+    P = np.stack([x, np.full(n, RAIL_Y + 1.8), np.full(n, 1.1)], 1)
+    ang = np.radians(swing_deg * (np.clip(x / width_m + 0.5, 0, 1) - 0.5))
+    axes = np.stack([np.zeros(n), np.cos(ang), np.sin(ang)], 1)
+    t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1) / speed)]
+    spray = np.ones(n, bool)
+    spray[[0, -1]] = False
+    return Trajectory(t, _poses(P, axes), spray, np.zeros(n, int), np.zeros(n, int))
+
+
+def _film_rms(surface, a: Trajectory, b: Trajectory) -> float:
+    from autoseg_sim.paint.deposition import deposit
+
+    fa, fb = deposit(surface, a).thickness_um, deposit(surface, b).thickness_um
+    return float(np.sqrt(np.mean((fb - fa) ** 2)) / np.sqrt(np.mean(fa ** 2)))
+
+
+@pytest.fixture(scope="module")
+def plate():
+    return _plate()
+
+
+def test_straight_pass_over_a_plate_is_held_and_paints_the_ideal_film(plate):
+    # 1 m/s with 5 cm overshoots, from rest: the robot needs more than the overshoot to speed up,
+    # all of that goes into the overshoots and the pass itself runs as planned
+    traj = _plate_pass(0.0, 0.1)
+    with Replayer(plate, RIGHT) as rp:
+        res = rp.run(traj)
+    rep = res.report
+    assert rep["unreachable"] == 0 and rep["collisions"] == 0
+    assert rep["speed_held_fraction"] == 1.0 and rep["flow_scaled_passes"] == 0
+    assert rep["sprayed_time_s"] == pytest.approx(rep["planned_spray_time_s"], rel=1e-9)
+    assert rep["time_scaling"]["factor"] > 1.0  # the overshoots were slowed
+    assert np.all(res.reached.flow_scale == 1.0)
+    assert _film_rms(plate, traj, res.reached) <= 0.01
+    # without holding, the same limits slow the pass ends and the film there thickens
+    cfg = RobotConfig(**{**{f: getattr(RIGHT, f) for f in ("sides", "center_on_surface", "lateral_offset_m")},
+                         "hold_pass_speed": False})
+    with Replayer(plate, cfg) as rp:
+        loose = rp.run(traj).report
+    assert loose["speed_held_fraction"] < 0.95 and loose["sprayed_time_s"] > loose["planned_spray_time_s"]
+
+
+def test_pass_with_a_turn_too_sharp_for_the_wrist_runs_scaled_with_its_flow(plate):
+    # the spray axis tilts by 30 degrees within 10 cm at 1 m/s: faster than the wrist turns
+    traj = _plate_pass(30.0, 0.1)
+    with Replayer(plate, RIGHT) as rp:
+        res = rp.run(traj)
+    rep = res.report
+    assert rep["unreachable"] == 0 and rep["flow_scaled_passes"] == 1 and rep["flow_limited_passes"] == 0
+    (p,) = rep["flow_scaled_where"]
+    assert 1.0 < p["speed_factor"] < 3.0 and p["flow_scale"] == pytest.approx(1.0 / p["speed_factor"])
+    assert p["held"] and rep["speed_held_fraction"] == 1.0 and rep["flow_scaled_fraction"] == pytest.approx(1.0)
+    # the whole pass runs uniformly slower (no slow-down of its own) ...
+    assert rep["sprayed_time_s"] == pytest.approx(p["speed_factor"] * rep["planned_spray_time_s"], rel=1e-9)
+    # ... and its dwell, so its film, is the plan's
+    assert res.reached.nominal_spray_time_s == pytest.approx(traj.nominal_spray_time_s, rel=1e-9)
+    assert _film_rms(plate, traj, res.reached) <= 0.02
+
+
+def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
+    # 60 degrees within 10 cm needs the pass more than 3 times slower: 300 cm^3/min cannot go
+    # below the bell's 100, so the film there is thicker and the report says so
+    traj = _plate_pass(60.0, 0.1)
+    with Replayer(plate, RIGHT) as rp:
+        rep = rp.run(traj).report
+    (p,) = rep["flow_scaled_where"]
+    assert p["speed_factor"] > 3.0 and p["flow_cm3_min"] == pytest.approx(100.0) and not p["held"]
+    assert rep["flow_limited_passes"] == 1 and rep["speed_held_fraction"] < 0.5

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from autoseg_sim.errors import InputError
-from autoseg_sim.sim.time_scaling import _accel_ratio, joint_velocities, time_scale
+from autoseg_sim.sim.time_scaling import _accel_ratio, joint_velocities, time_scale, time_scale_passes
 
 
 def _random_path(rng, n=300, dof=7):
@@ -65,3 +65,62 @@ def test_bad_input():
         time_scale([0, 0], np.zeros((2, 1)), [1.0], [1.0])
     with pytest.raises(InputError):
         time_scale([0, 1], np.zeros((2, 1)), [0.0], [1.0])
+
+
+def _random_passes(rng, n):
+    """(n-1,) pass of each segment: runs of 20-60 held segments separated by 3-10 free ones."""
+    pid = np.full(n - 1, -1)
+    i, p = rng.integers(2, 6), 0
+    while i < n - 1:
+        m = int(rng.integers(20, 60))
+        pid[i:i + m] = p
+        p += 1
+        i += m + int(rng.integers(3, 10))
+    return pid
+
+
+def test_passes_are_held_uniformly_and_the_limits_hold(rng):
+    for _ in range(4):
+        t, q = _random_path(rng)
+        vmax = rng.uniform(0.5, 3.0, q.shape[1])
+        amax = rng.uniform(2.0, 30.0, q.shape[1])
+        pid = _random_passes(rng, len(t))
+        r = time_scale_passes(t, q, vmax, amax, pid)
+        held = pid >= 0
+        assert len(r.pass_factor) == pid.max() + 1 and np.all(r.pass_factor >= 1.0)
+        # every held segment lasts exactly its pass's factor times its planned duration
+        np.testing.assert_allclose(r.dt_s[held], r.planned_dt_s[held] * r.pass_factor[pid[held]], rtol=1e-12)
+        v = np.abs(joint_velocities(r.time_s, q))
+        assert np.all(v <= vmax * (1 + 1e-9))
+        assert _accel_ratio(np.diff(q, axis=0), r.dt_s, amax, True).max() <= 1 + 1e-6
+        assert np.all(r.dt_s >= r.planned_dt_s * (1 - 1e-12))
+        # each factor above 1 is the smallest one: a little less breaks a limit inside the pass
+        dq = np.diff(q, axis=0)
+        for p in np.flatnonzero(r.pass_factor > 1.0):
+            seg = np.flatnonzero(pid == p)
+            dt = r.planned_dt_s[seg] * r.pass_factor[p] * (1 - 1e-6)
+            over_v = np.max(np.abs(dq[seg]) / dt[:, None] / vmax) > 1.0
+            over_a = _accel_ratio(dq[seg], dt, amax, False).max() > 1.0
+            assert over_v or over_a
+
+
+def test_a_feasible_pass_keeps_its_planned_time_and_the_free_ends_brake():
+    # a 1 m/s "rail" pass of 1 s between two 5 cm free overshoots, rest to rest, 4 m/s^2
+    # (speeding up from rest takes 12.5 cm): the pass is held, only the overshoots are slowed
+    dx = 0.01
+    q = np.r_[np.arange(0.0, 0.05, dx), 0.05 + np.arange(0.0, 1.0 + 1e-9, dx), 1.05 + np.arange(dx, 0.05 + 1e-9, dx)]
+    t = np.r_[0.0, np.cumsum(np.full(len(q) - 1, dx))]
+    pid = np.full(len(q) - 1, -1)
+    pid[5:105] = 0
+    r = time_scale_passes(t, q[:, None], [2.0], [4.0], pid)
+    assert r.pass_factor.tolist() == [1.0]
+    np.testing.assert_allclose(r.dt_s[5:105], dx, rtol=1e-12)
+    assert r.slowed[:5].all() and r.slowed[105:].all()
+    # the plain scaling slows the pass itself near its ends
+    r0 = time_scale(t, q[:, None], [2.0], [4.0])
+    assert r0.slowed[5:105].any()
+
+
+def test_pass_scaling_bad_input():
+    with pytest.raises(InputError):
+        time_scale_passes([0, 1, 2], np.zeros((3, 1)), [1.0], [1.0], [0])
