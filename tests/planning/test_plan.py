@@ -8,7 +8,7 @@ from scipy.spatial import cKDTree
 from autoseg_sim.errors import InputError
 from autoseg_sim.geometry.primitives import plane
 from autoseg_sim.geometry.surface import Surface
-from autoseg_sim.planning.linking import ClearanceChecker
+from autoseg_sim.planning.linking import BELL_ACCELERATION_M_S2, ClearanceChecker
 from autoseg_sim.planning.path_stage import single_cell_segmentation
 from autoseg_sim.planning.plan import PlanConfig, plan, resolve_parameters
 from autoseg_sim.planning.tool_poses import smooth_pass
@@ -211,11 +211,14 @@ def test_spray_speed_overshoot_and_turns(cap_plan, cap, smoothing_m):
         idx = np.flatnonzero(tr.pass_id == k)
         if p.closed:
             continue
-        # one overshoot waypoint before and after, spray off, overshoot_m beyond the pass ends
+        # one overshoot waypoint before and after, spray off, overshoot_m beyond the pass ends, or
+        # the braking distance v^2 / (2 a) of the pass end's speed where that is longer
         assert not tr.spray_on[idx[0]] and not tr.spray_on[idx[-1]]
         assert tr.spray_on[idx[1:-1]].all()
-        assert np.linalg.norm(tr.positions[idx[0]] - tr.positions[idx[1]]) == pytest.approx(0.06, abs=1e-9)
-        assert np.linalg.norm(tr.positions[idx[-1]] - tr.positions[idx[-2]]) == pytest.approx(0.06, abs=1e-9)
+        for a, b in ((idx[0], idx[1]), (idx[-1], idx[-2])):
+            v = seg_speed[min(a, b)]
+            expected = max(0.06, v ** 2 / (2 * BELL_ACCELERATION_M_S2))
+            assert np.linalg.norm(tr.positions[a] - tr.positions[b]) == pytest.approx(expected, abs=1e-9)
     # turns (cell >= 0, no pass) stay outside the cell: the middle cell's passes run from rim to
     # rim, so its turns are below the rim plane z = 0, beyond the overshoot
     first = [c["cell"] for c in r.cells if c["generation"] == 0][0]
