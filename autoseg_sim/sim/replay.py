@@ -483,27 +483,33 @@ class Replayer:
             seq_ok = [s for s, o in zip(seq, ok) if o]
             pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
                 (np.full(len(seq_ok) - 1, -1, np.int64), [], np.zeros(0))
+            lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
+            hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
             if cfg.hold_pass_speed:
                 sc = time_scale_passes(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
-                                       pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
+                                       pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt,
+                                       max_factor=max(1.0, 1.0 / lo))
             else:
                 sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
                                 rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
             sc = TimeScaling(sc.time_s - sc.time_s[0], sc.dt_s, sc.planned_dt_s, sc.slowed, sc.pass_factor)
             # the flow of each held pass: 1 / k within the bell's range
             flow = np.ones(len(keys))
+            held_pass = np.ones(len(keys), bool)
             if len(keys):
-                lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
-                hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
                 flow = np.where(sc.pass_factor > 1.0 + 1e-9, np.clip(1.0 / sc.pass_factor, lo, hi), 1.0)
+                m = pass_of_seg >= 0  # held: every segment at exactly k times its planned time
+                exact = np.abs(sc.dt_s[m] - sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]) \
+                    <= 1e-9 * sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]
+                np.logical_and.at(held_pass, pass_of_seg[m], exact)
             flow_of = {key: float(f) for key, f in zip(keys, flow)}
             for s_ in seq:  # every state of a scaled pass paints at its pass's flow
                 s_.flow = flow_of.get((s_.cell, s_.pass_id), 1.0)
             pass_records += [{"robot": r.name, "cell": int(c), "pass": int(pp), "speed_factor": float(kf),
                               "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
-                              "held": bool(abs(kf * f - 1.0) <= 1e-6),
+                              "held": bool(hp and abs(kf * f - 1.0) <= 1e-6),
                               "sprayed_length_m": float(length)}
-                             for (c, pp), kf, f, length in zip(keys, sc.pass_factor, flow, lengths)
+                             for (c, pp), kf, f, length, hp in zip(keys, sc.pass_factor, flow, lengths, held_pass)
                              if kf > 1.0 + 1e-9]
             scalings.append(sc)
             gap_masks.append(gap)

@@ -33,6 +33,12 @@ is slow enough (the allowed change grows with its duration), so no held rate
 is ever touched.  The caller scales the paint flow of a pass with ``k > 1`` by
 ``1 / k`` so that its dwell, and so its film, stays as planned.
 
+A pass whose ``k`` would exceed ``max_factor`` (the bell cannot lower its flow
+that far) runs at ``max_factor`` instead and is not held: its segments start
+from ``max_factor`` times their planned duration and are slowed further only
+where the limits need it, like free segments (the film thickens there, and the
+caller reports it).
+
 Pure functions on arrays, no PyBullet.
 
 Example
@@ -208,7 +214,7 @@ def time_scale(time_s, q, velocity_limits, acceleration_limits, rest_at_ends: bo
 
 def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_segment,
                       rest_at_ends: bool = True, planned_dt_s=None, max_iterations: int = 50,
-                      tolerance: float = 1e-9) -> TimeScaling:
+                      tolerance: float = 1e-9, max_factor: float = math.inf) -> TimeScaling:
     """``time_scale`` with the passes held: each pass uniformly at its planned profile times ``k``.
 
     Parameters
@@ -217,12 +223,13 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
         as ``time_scale``
     pass_of_segment : (n-1,) int, the pass ``0..P-1`` a segment belongs to (a sprayed segment),
         or -1 for a free segment (overshoot, turn, air move, joint move)
+    max_factor : largest pass factor; a pass that needs more runs at it, not held (module doc)
 
     Returns
     -------
     TimeScaling whose ``pass_factor (P,)`` holds each pass's ``k >= 1``: every segment of pass
-    ``p`` lasts exactly ``k[p]`` times its planned duration; the limits hold as after
-    ``time_scale`` (module doc, "Holding the passes").
+    ``p`` lasts exactly ``k[p]`` times its planned duration (at least, where ``k[p]`` is
+    ``max_factor``); the limits hold as after ``time_scale`` (module doc, "Holding the passes").
 
     Example
     -------
@@ -260,6 +267,12 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     if not rest_at_ends:
         all_held[0] = all_held[-1] = False
     for _ in range(100):
+        over = held & (k[hp] > max_factor)
+        if over.any():  # given up (not held): it no longer constrains its neighbours
+            held = held & ~over
+            all_held = np.r_[True, held] & np.r_[held, True]
+            if not rest_at_ends:
+                all_held[0] = all_held[-1] = False
         dt = np.where(held, planned * k[hp], planned)
         ratio = _accel_ratio(dq, dt, amax, rest_at_ends)
         bad = np.flatnonzero(all_held & (ratio > 1.0 + tolerance))
@@ -271,8 +284,10 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
         np.maximum.at(grow, pid[bad[lb] - 1], f[lb])
         np.maximum.at(grow, pid[bad[rb]], f[rb])
         k = k * grow
+    k = np.minimum(k, max_factor)
+    start = np.where(pid >= 0, planned * k[hp], planned)  # a capped pass: max_factor x planned at most
     # 2. free segments: velocity limit, rest at the ends, then the sweeps over free segments only
-    s = np.where(held, 1.0 / (planned * k[hp]), np.minimum(1.0 / planned, s_vel * (1.0 - 1e-12)))
+    s = np.where(held, 1.0 / start, np.minimum(1.0 / start, s_vel * (1.0 - 1e-12)))
     if rest_at_ends:
         with np.errstate(divide="ignore"):
             s_rest = np.sqrt(np.min(np.where(dq != 0, amax / (2.0 * np.abs(dq)), np.inf), axis=1))

@@ -134,11 +134,13 @@ def test_joint_speeds_stay_within_limits_after_time_scaling(free):
     assert (acc / amax).max() <= 1.0 + 1e-6
     rep = res.report
     assert rep["time_scaling"]["factor"] > 1.0 and rep["cycle_time_s"] > traj.duration_s
-    # the whole line is one pass run slower, its flow scaled down within the bell's range
-    assert res.reached.spray_time_s > traj.spray_time_s * 1.5
+    # the whole line is one pass run slower with its flow scaled down, here to the bell's lowest
+    # flow (100 of 300 cm^3/min: 3 times slower), and slowed further where it needs more: not held
     (p,) = rep["flow_scaled_where"]
-    assert res.reached.spray_time_s == pytest.approx(p["speed_factor"] * traj.spray_time_s, rel=1e-9)
-    assert res.reached.nominal_spray_time_s == pytest.approx(p["flow_scale"] * res.reached.spray_time_s, rel=1e-9)
+    assert p["speed_factor"] == pytest.approx(3.0) and p["flow_scale"] == pytest.approx(1 / 3) and not p["held"]
+    assert res.reached.spray_time_s > 3.0 * traj.spray_time_s
+    assert res.reached.nominal_spray_time_s == pytest.approx(res.reached.spray_time_s / 3.0, rel=1e-9)
+    assert rep["flow_limited_passes"] == 1 and rep["speed_held_fraction"] < 1.0
 
 
 @pytest.mark.parametrize("via_file", [False, True])
@@ -339,10 +341,14 @@ def test_pass_with_a_turn_too_sharp_for_the_wrist_runs_scaled_with_its_flow(plat
 
 def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
     # 60 degrees within 10 cm needs the pass more than 3 times slower: 300 cm^3/min cannot go
-    # below the bell's 100, so the film there is thicker and the report says so
+    # below the bell's 100, so the pass runs 3 times slower at 100 cm^3/min and slower still where
+    # the wrist turns; the film there is thicker and the report says so
     traj = _plate_pass(60.0, 0.1)
     with Replayer(plate, RIGHT) as rp:
         rep = rp.run(traj).report
     (p,) = rep["flow_scaled_where"]
-    assert p["speed_factor"] > 3.0 and p["flow_cm3_min"] == pytest.approx(100.0) and not p["held"]
-    assert rep["flow_limited_passes"] == 1 and rep["speed_held_fraction"] < 0.5
+    assert p["speed_factor"] == pytest.approx(3.0) and p["flow_cm3_min"] == pytest.approx(100.0)
+    assert not p["held"] and rep["flow_limited_passes"] == 1
+    # where the wrist turns, the pass runs slower still: only there is the dwell not held
+    assert 0.5 < rep["speed_held_fraction"] < 1.0
+    assert rep["sprayed_time_s"] > 3.0 * rep["planned_spray_time_s"]

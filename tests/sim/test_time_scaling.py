@@ -121,6 +121,24 @@ def test_a_feasible_pass_keeps_its_planned_time_and_the_free_ends_brake():
     assert r0.slowed[5:105].any()
 
 
+def test_a_pass_needing_more_than_max_factor_runs_at_it_and_slows_where_it_must(rng):
+    t, q = _random_path(rng)
+    vmax, amax = np.full(7, 1.0), np.full(7, 10.0)
+    pid = _random_passes(rng, len(t))
+    free = time_scale_passes(t, q, vmax, amax, pid)
+    cap = 0.5 * (1.0 + free.pass_factor.max())
+    r = time_scale_passes(t, q, vmax, amax, pid, max_factor=cap)
+    assert r.pass_factor.max() == pytest.approx(cap)
+    np.testing.assert_allclose(r.pass_factor, np.minimum(free.pass_factor, cap), rtol=1e-12)
+    held = pid >= 0
+    assert np.all(r.dt_s[held] >= r.planned_dt_s[held] * r.pass_factor[pid[held]] * (1 - 1e-12))
+    # uncapped passes held exactly; the limits hold everywhere
+    ok = held & (free.pass_factor[np.maximum(pid, 0)] < cap)
+    np.testing.assert_allclose(r.dt_s[ok], r.planned_dt_s[ok] * r.pass_factor[pid[ok]], rtol=1e-12)
+    assert np.all(np.abs(joint_velocities(r.time_s, q)) <= vmax * (1 + 1e-9))
+    assert _accel_ratio(np.diff(q, axis=0), r.dt_s, amax, True).max() <= 1 + 1e-6
+
+
 def test_pass_scaling_bad_input():
     with pytest.raises(InputError):
         time_scale_passes([0, 1, 2], np.zeros((3, 1)), [1.0], [1.0], [0])
