@@ -40,6 +40,14 @@ matter, which helps reach.  The orientation error is then the angle between the
 reached and the planned spray axis.  Without ``free_roll`` the full planned
 orientation is the target and the error is the full rotation angle.
 
+When the last joint turns about the spray axis through the bell cup (the
+packaged painter's joint_6: the bell sits on its axis), that joint *is* the
+free roll: it moves neither the bell cup nor the spray axis.  With
+``free_roll`` every solution then keeps it at the seed's value, so it never
+spins along a pass nor wraps by a whole turn at its limit (a joint jump that
+the time scaling would have to slow the pass for); ``roll_joint`` is its
+index (None when the robot has no such joint).
+
 The solver needs a PyBullet client with the robot loaded: ``booth.Booth`` makes one.
 """
 from __future__ import annotations
@@ -159,6 +167,22 @@ class IKSolver:
         self._upper = np.asarray(model.upper, float)
         self._revolute = ~np.asarray(model.prismatic, bool)
         self._q = None  # joint state currently set in the client
+        self.roll_joint = self._find_roll_joint() if self.free_roll else None
+
+    def _find_roll_joint(self) -> int | None:
+        """Index of the last joint if turning it moves neither the bell cup nor the spray axis."""
+        k = len(self.joint_indices) - 1
+        if k < 0 or not self._revolute[k]:
+            return None
+        q0 = np.clip(self.model.home(), self._lower, self._upper)
+        ok = True
+        for dq in (0.7, -1.3):
+            q1 = q0.copy()
+            q1[k] = float(np.clip(q0[k] + dq, self._lower[k], self._upper[k]))
+            T0, T1 = self.fk(q0), self.fk(q1)
+            ok &= bool(np.linalg.norm(T1[:3, 3] - T0[:3, 3]) < 1e-9 and T1[:3, 2] @ T0[:3, 2] > 1 - 1e-12)
+        self.set_q(q0)
+        return k if ok else None
 
     # ----------------------------------------------------------------- state
     def set_q(self, q) -> None:
@@ -270,8 +294,20 @@ class IKSolver:
         """Joint positions that put the bell cup at ``world_from_tool`` (4x4), seeded by ``seed`` (dof,).
 
         ``retry=False`` skips the retries for this call (used inside a stretch of
-        unreachable waypoints, where they are made only every few waypoints).
+        unreachable waypoints, where they are made only every few waypoints).  The roll
+        joint (module doc) keeps the seed's value.
         """
+        sol = self._solve(world_from_tool, seed, retry)
+        k = self.roll_joint
+        if k is None or sol.q[k] == seed[k]:
+            return sol
+        q = sol.q.copy()
+        q[k] = float(np.clip(np.asarray(seed, float)[k], self._lower[k], self._upper[k]))
+        T = self.fk(q)
+        pe, ae = self.errors(T, np.asarray(world_from_tool, float))
+        return IKSolution(q, T, pe, ae, self._within(pe, ae))
+
+    def _solve(self, world_from_tool: np.ndarray, seed, retry: bool = True) -> IKSolution:
         T_target = np.asarray(world_from_tool, float)
         seed = np.asarray(seed, float)
         lock = self.arm_body is not None

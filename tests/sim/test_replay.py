@@ -88,6 +88,23 @@ def test_straight_line_in_front_is_tracked_within_1mm(free):
     np.testing.assert_allclose(tr.q[:, 0], np.interp(tr.planned_index, np.arange(n), P[:, 0]), atol=0.05)
 
 
+def test_free_roll_joint_stays_put_along_a_curved_pass(free):
+    # the spray axis turns by 120 degrees about z along the pass: the arm turns, the last joint
+    # (the roll about the spray axis, which moves neither the bell nor the axis) stays at home
+    ik = free.booth.robots[0].ik
+    assert ik.roll_joint == 6
+    n = 41
+    ang = np.radians(np.linspace(-60, 60, n))
+    P = np.stack([0.4 * np.sin(ang), RAIL_Y + 1.6 + 0.4 * (1 - np.cos(ang)), np.full(n, 1.2)], 1)
+    axes = np.stack([np.sin(ang), np.cos(ang), np.zeros(n)], 1)
+    traj = Trajectory(np.linspace(0, 2.0, n), _poses(P, axes), np.ones(n, bool))
+    res = free.run(traj)
+    assert res.report["unreachable"] == 0
+    q = res.tracks[0].q
+    assert np.ptp(q[:, 6]) == 0.0 and q[0, 6] == free.booth.robots[0].model.home()[6]
+    assert np.ptp(q[:, 1:6], axis=0).max() > 0.5  # the arm did move
+
+
 def test_target_beyond_reach_is_reported_with_spray_off(free):
     # a pass running straight away from the robot, out to 5 m from the rail
     n = 31
@@ -157,7 +174,9 @@ def test_arm_driven_through_a_box_collides(via_file):
     for e in rep["collision_events"]:
         on_box = np.array(e["position_on_other"])
         assert np.all(on_box >= lo - 1e-3) and np.all(on_box <= hi + 1e-3)
-        assert e["distance_m"] < 0
+        assert e["distance_m"] < RIGHT.collision_margin_m == rep["collision_margin_m"] == 0.02
+    assert min(e["distance_m"] for e in rep["collision_events"]) < 0  # it goes through
+    assert rep["collisions_body"] == rep["collisions"] and rep["collisions_robot"] == 0
     # the colliding waypoints are those whose bell is inside the box (|x| < 0.2 + bell radius)
     xs = np.array([line.positions[int(round(e["planned_waypoint"])), 0] for e in rep["collision_events"]])
     assert np.all(np.abs(xs) < 0.2 + 0.2)
