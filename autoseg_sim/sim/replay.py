@@ -14,8 +14,8 @@
    for collisions with the body and itself.  Each cell goes to the robot with
    the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
-   whole is split between the two, waypoint by waypoint, only if together they
-   reach all of it (reported in ``split_cells``).  A link between blocks of
+   whole is split between the two, waypoint by waypoint, when the other robot
+   reaches spraying waypoints the first does not (reported in ``split_cells``).  A link between blocks of
    one robot is flown by that robot (IK from the end of the previous block);
    a link between blocks of different robots is flown by neither (its
    waypoints are "unassigned", spray off, and counted).
@@ -408,7 +408,7 @@ class Replayer:
             robot_of[members] = best
             if frac[best] < 1.0 and cfg.split_cells and len(robots) == 2:
                 other = order[1]
-                if np.all(good[best, relevant] | good[other, relevant]):
+                if np.any(good[other, relevant] & ~good[best, relevant]):
                     take_other = ~good[best, members] & (good[other, members] |
                                                          ~np.array([sols[best][i].reached for i in members]))
                     take_other &= np.array([sols[other][i].reached for i in members])
