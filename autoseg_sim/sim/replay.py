@@ -8,10 +8,12 @@
    passes (cell id -1 between two waypoints of the same cell), form a block;
    the air moves between blocks are links.  A trajectory without cell ids is
    one block.
-2. **Assignment.**  Every block is solved by every robot (seeded IK from the
-   robot's home pose with the carriage under the block's first waypoint, then
-   each waypoint from the previous solution; see ``ik.IKSolver``) and checked
-   for collisions with the body and itself.  Each cell goes to the robot with
+2. **Assignment.**  The blocks of a cell are solved by the robot whose rail is
+   nearest (seeded IK from the robot's home pose with the carriage under the
+   block's first waypoint, then each waypoint from the previous solution; see
+   ``ik.IKSolver``) and checked for collisions with the body and itself; by the
+   other robot too only when the nearest does not reach all of it without
+   collision (``cell_scores`` is None for a robot not tried).  Each cell goes to the robot with
    the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
    whole is split between the two, waypoint by waypoint, when the other robot
@@ -377,19 +379,35 @@ class Replayer:
         blocks = [(a, b, c) for a, b, c in runs if c >= 0]
         seg_spray = np.r_[traj.segment_spray, False] if n > 1 else np.zeros(1, bool)
 
-        # ---- 2. score every block with every robot
+        # ---- 2. score the blocks of every cell with its nearest robot first; the others only
+        # when that one does not reach all of it without collision (it would win anyway)
         sols: list[dict[int, IKSolution]] = [dict() for _ in robots]
         good = np.zeros((len(robots), n), bool)
-        for r in robots:
-            booth.park_all()
-            for a, b, _ in blocks:
-                s = self._solve_run(r, traj, range(a, b), None)
-                sols[r.index].update(s)
-                for i in range(a, b):
-                    good[r.index, i] = s[i].reached and self._free_of_body(r, s[i])
-            booth.park_all()
-        robot_of = np.full(n, -1, np.int64)
         cells = sorted({c for _, _, c in blocks})
+        tried: dict[int, set[int]] = {}
+        for c in cells:
+            members = np.flatnonzero(owner == c)
+            relevant = members[traj.spray_on[members]]
+            if len(relevant) == 0:
+                relevant = members
+            dist = [_point_segment_distance(traj.positions[relevant], *self._turret_segments[r.index]).mean()
+                    for r in robots]
+            tried[c] = set()
+            for k in sorted(range(len(robots)), key=lambda k: dist[k]):
+                r = robots[k]
+                booth.park_all()
+                for a, b, cc in blocks:
+                    if cc != c:
+                        continue
+                    s = self._solve_run(r, traj, range(a, b), None)
+                    sols[k].update(s)
+                    for i in range(a, b):
+                        good[k, i] = s[i].reached and self._free_of_body(r, s[i])
+                tried[c].add(k)
+                if good[k, relevant].all():
+                    break
+        booth.park_all()
+        robot_of = np.full(n, -1, np.int64)
         assignment: dict[int, str] = {}
         split_cells: list[int] = []
         cell_scores: dict[int, dict[str, float]] = {}
@@ -404,7 +422,8 @@ class Replayer:
             order = sorted(range(len(robots)), key=lambda k: (-frac[k], dist[k]))
             best = order[0]
             label = c if block_cell_label is None else -1
-            cell_scores[label] = {robots[k].name: float(frac[k]) for k in range(len(robots))}
+            cell_scores[label] = {robots[k].name: (float(frac[k]) if k in tried[c] else None)
+                                  for k in range(len(robots))}
             robot_of[members] = best
             if frac[best] < 1.0 and cfg.split_cells and len(robots) == 2:
                 other = order[1]

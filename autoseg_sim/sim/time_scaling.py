@@ -54,6 +54,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..errors import InputError
@@ -129,6 +130,47 @@ def _rate_bound(dx: np.ndarray, dp: np.ndarray, sp: float, amax: np.ndarray) -> 
         root = np.where(B > 0, -2.0 * C / (B + sq), (-B + sq) / (2.0 * A))
         out = min(out, float(root.min()))
     return out * (1.0 - 1e-12)
+
+
+@numba.njit(cache=True)
+def _rate_bound_nb(dx, dp, sp, amax):
+    """``_rate_bound`` compiled (one segment, loops over joints)."""
+    out = np.inf
+    for sign in (1.0, -1.0):
+        for j in range(dx.shape[0]):
+            A = sign * dx[j]
+            if A <= 0.0:
+                continue
+            half = 0.5 * amax[j]
+            B = -sign * dp[j] * sp - half / sp
+            C = -half
+            sq = math.sqrt(B * B - 4.0 * A * C)
+            root = -2.0 * C / (B + sq) if B > 0 else (-B + sq) / (2.0 * A)
+            if root < out:
+                out = root
+    return out * (1.0 - 1e-12)
+
+
+@numba.njit(cache=True)
+def _sweep_free(s, dq, amax, fwd, bwd, max_iterations):
+    """Forward and backward sweeps of ``_rate_bound`` over the free segments only, in place on
+    the rates ``s`` (n-1,), until nothing changes (at most ``max_iterations`` pairs)."""
+    for _ in range(max_iterations):
+        changed = False
+        for i in fwd:
+            b = _rate_bound_nb(dq[i], dq[i - 1], s[i - 1], amax)
+            if b < s[i] * (1.0 - 1e-12):
+                changed = True
+            if b < s[i]:
+                s[i] = b
+        for i in bwd:
+            b = _rate_bound_nb(dq[i], dq[i + 1], s[i + 1], amax)
+            if b < s[i] * (1.0 - 1e-12):
+                changed = True
+            if b < s[i]:
+                s[i] = b
+        if not changed:
+            break
 
 
 def _checked(time_s, q, velocity_limits, acceleration_limits, planned_dt_s):
@@ -297,14 +339,7 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     free = np.flatnonzero(~held)
     fwd = free[free >= 1]
     bwd = free[free <= n - 3][::-1]
-    for _ in range(max_iterations):
-        before = s.copy()
-        for i in fwd:
-            s[i] = min(s[i], _rate_bound(dq[i], dq[i - 1], s[i - 1], amax))
-        for i in bwd:
-            s[i] = min(s[i], _rate_bound(dq[i], dq[i + 1], s[i + 1], amax))
-        if np.all(s >= before * (1.0 - 1e-12)):
-            break
+    _sweep_free(s, np.ascontiguousarray(dq), amax, fwd.astype(np.int64), bwd.astype(np.int64), int(max_iterations))
     dt = 1.0 / s
     # 3. safety net on the free segments only: stretch those next to a waypoint still over the rule
     # (the allowed velocity change grows with a free segment's duration, so this ends)

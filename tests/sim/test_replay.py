@@ -221,7 +221,8 @@ def test_booth_gives_each_side_to_its_robot():
     rep = res.report
     assert rep["assignment"] == {"0": "left", "1": "right"}
     assert rep["split_cells"] == [] and rep["unreachable"] == 0
-    assert rep["cell_scores"]["0"]["left"] == 1.0 and rep["cell_scores"]["0"]["right"] < 1.0
+    # the nearer robot reaches all of its side: the other is not tried
+    assert rep["cell_scores"]["0"] == {"left": 1.0, "right": None}
     left, right = res.tracks
     assert left.name == "left" and set(np.floor(left.planned_index).astype(int)) <= set(range(26))
     assert set(np.floor(right.planned_index).astype(int)) <= set(range(26, 52))

@@ -142,3 +142,12 @@ def test_a_pass_needing_more_than_max_factor_runs_at_it_and_slows_where_it_must(
 def test_pass_scaling_bad_input():
     with pytest.raises(InputError):
         time_scale_passes([0, 1, 2], np.zeros((3, 1)), [1.0], [1.0], [0])
+
+
+def test_compiled_rate_bound_is_the_numpy_one(rng):
+    from autoseg_sim.sim.time_scaling import _rate_bound, _rate_bound_nb
+
+    for _ in range(200):
+        dx, dp = rng.normal(size=7) * 0.05, rng.normal(size=7) * 0.05
+        sp, amax = float(rng.uniform(1, 100)), rng.uniform(2, 30, 7)
+        assert _rate_bound_nb(dx, dp, sp, amax) == pytest.approx(_rate_bound(dx, dp, sp, amax), rel=1e-12)
