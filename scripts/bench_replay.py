@@ -11,7 +11,9 @@ JSON.  The booth is the scene's ``[robot]`` table (focus), or the ``RobotConfig`
 defaults for the synthetic sweep.
 
 The JSON holds the waypoint count, the set-up and replay wall times, waypoints per
-second, and the replay report's reach, error, collision and timing figures.
+second, and the replay report's reach, error, collision (by kind, at the margin),
+speed-holding (held and flow-scaled shares, sprayed vs planned spray time) and timing
+figures.
 
 Usage: scripts/bench_replay.py [--out bench_out/replay.json] [--trajectory FILE]
                                [--resolution R] [--synthetic]
@@ -170,7 +172,19 @@ def main(argv=None) -> int:
         "p95_position_error_mm": rep["p95_position_error_mm"],
         "max_angle_error_deg": rep["max_angle_error_deg"],
         "collisions": rep["collisions"],
+        "collisions_body": rep["collisions_body"],
+        "collisions_robot": rep["collisions_robot"],
+        "collision_margin_m": rep["collision_margin_m"],
         "collision_samples": rep["collision_samples"],
+        "speed_held_fraction": rep["speed_held_fraction"],
+        "sprayed_slow_fraction": rep["sprayed_slow_fraction"],
+        "flow_scaled_fraction": rep["flow_scaled_fraction"],
+        "flow_scaled_passes": rep["flow_scaled_passes"],
+        "flow_limited_passes": rep["flow_limited_passes"],
+        "planned_spray_time_s": rep["planned_spray_time_s"],
+        "sprayed_time_s": rep["sprayed_time_s"],
+        "min_joint_limit_margin_rad": rep["min_joint_limit_margin_rad"],
+        "rail_travel_m": rep["rail_travel_m"],
         "collision_kinds": rep["collision_kinds"],
         "time_scaling": rep["time_scaling"],
         "planned_duration_s": rep["planned_duration_s"],

@@ -91,7 +91,8 @@ class RobotConfig(ConfigTable):
         "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
                                        "for the rail)"})
     split_cells: bool = field(default=True, metadata={
-        "doc": "a cell that neither robot reaches whole may be split between the two"})
+        "doc": "a cell that neither robot reaches whole may be split between the two, where the other robot "
+               "reaches spraying waypoints the first does not"})
     max_reported: int = field(default=50, metadata={
         "min": 0, "max": 100000, "doc": "how many unreachable waypoints and collision events the report lists"})
 
@@ -106,8 +107,8 @@ class RobotConfig(ConfigTable):
                "Res. 15(1) 41-49, 2018"})
     bell_flow_max_cm3_min: float = field(default=1000.0, metadata={
         "gt": 0.0, "max": 10000.0, "unit": "cm^3/min",
-        "doc": "highest flow of the bell; 1000 cm^3/min is ABB's high-flow RB1000 bell (Industrial Robot 35(2), "
-               "2008)"})
+        "doc": "highest flow of the bell (ASSUMPTION: 1000 cm^3/min for a high-flow bell; the replay only "
+               "lowers the flow of slowed passes, so this bounds nothing it does today)"})
 
     def check(self) -> None:
         if self.bell_flow_min_cm3_min >= self.bell_flow_max_cm3_min:

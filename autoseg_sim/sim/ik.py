@@ -297,14 +297,30 @@ class IKSolver:
         unreachable waypoints, where they are made only every few waypoints).  The roll
         joint (module doc) keeps the seed's value.
         """
-        sol = self._solve(world_from_tool, seed, retry)
+        return self._keep_roll(self._solve(world_from_tool, seed, retry), seed, np.asarray(world_from_tool, float))
+
+    def solve_rolled(self, world_from_tool: np.ndarray, seed, roll: float) -> IKSolution:
+        """``solve`` without retries, the target turned by ``roll`` (rad) about the spray axis first
+        (carriage under the target, then free): another arm and wrist posture for the same spray
+        pose (needs ``free_roll``; the roll joint keeps the seed's value)."""
+        T_target = np.asarray(world_from_tool, float)
+        seed = np.asarray(seed, float)
+        best = self._attempt(T_target, seed, roll, self.arm_body is not None)
+        if not best.reached and self.arm_body is not None:
+            cand = self._attempt(T_target, seed, roll, False)
+            if _better(cand, best):
+                best = cand
+        return self._keep_roll(best, seed, T_target)
+
+    def _keep_roll(self, sol: IKSolution, seed, T_target) -> IKSolution:
+        """``sol`` with the roll joint (module doc) back at the seed's value."""
         k = self.roll_joint
         if k is None or sol.q[k] == seed[k]:
             return sol
         q = sol.q.copy()
         q[k] = float(np.clip(np.asarray(seed, float)[k], self._lower[k], self._upper[k]))
         T = self.fk(q)
-        pe, ae = self.errors(T, np.asarray(world_from_tool, float))
+        pe, ae = self.errors(T, T_target)
         return IKSolution(q, T, pe, ae, self._within(pe, ae))
 
     def _solve(self, world_from_tool: np.ndarray, seed, retry: bool = True) -> IKSolution:

@@ -79,6 +79,9 @@ _INTERP_FRACTIONS = (0.25, 0.5, 0.75)
 #: Inside a stretch of unreachable waypoints the IK retries (home seed, rolled targets)
 #: are made at the first failure and then at every this many waypoints.
 RETRY_EVERY = 4
+#: Rolls about the spray axis (rad) tried, in order, for a reached pose that collides: the bell is
+#: axisymmetric, so each is the same spray pose with the wrist and arm elsewhere.
+COLLISION_ROLLS = (math.pi, math.pi / 2, -math.pi / 2)
 
 
 @dataclass
@@ -317,8 +320,15 @@ class Replayer:
         return ends[0], ends[1]
 
     # ------------------------------------------------------------ solving
-    def _solve_run(self, robot: SimRobot, traj: Trajectory, indices, seed: np.ndarray | None) -> dict[int, IKSolution]:
-        """Seeded IK over ``indices`` in the given order; a hopeless target skips IK."""
+    def _solve_run(self, robot: SimRobot, traj: Trajectory, indices, seed: np.ndarray | None,
+                   free: dict[int, bool] | None = None) -> dict[int, IKSolution]:
+        """Seeded IK over ``indices`` in the given order; a hopeless target skips IK.
+
+        With ``free`` (a dict filled in place: waypoint -> reached without body or self contact),
+        a reached pose that collides is solved again about the spray axis (``COLLISION_ROLLS``,
+        from the same seed) and the first collision-free solution is kept; the waypoints after
+        it continue from there.
+        """
         out: dict[int, IKSolution] = {}
         a, b = self._turret_segments[robot.index]
         indices = list(indices)
@@ -341,6 +351,15 @@ class Replayer:
             # retries: at the first failure, then every RETRY_EVERY (every 2nd while no
             # waypoint of the run has been reached: looking for a way in)
             sol = robot.ik.solve(T, seed, retry=fails % (RETRY_EVERY if reached_any else 2) == 0)
+            if free is not None:
+                ok = sol.reached and self._free_of_body(robot, sol)
+                if sol.reached and not ok:
+                    for roll in COLLISION_ROLLS:
+                        alt = robot.ik.solve_rolled(T, seed, roll)
+                        if alt.reached and self._free_of_body(robot, alt):
+                            sol, ok = alt, True
+                            break
+                free[i] = ok
             out[i] = sol
             if sol.reached:
                 q = sol.q
@@ -399,10 +418,11 @@ class Replayer:
                 for a, b, cc in blocks:
                     if cc != c:
                         continue
-                    s = self._solve_run(r, traj, range(a, b), None)
+                    free: dict[int, bool] = {}
+                    s = self._solve_run(r, traj, range(a, b), None, free if cfg.check_collisions else None)
                     sols[k].update(s)
                     for i in range(a, b):
-                        good[k, i] = s[i].reached and self._free_of_body(r, s[i])
+                        good[k, i] = free.get(i, True) and s[i].reached
                 tried[c].add(k)
                 if good[k, relevant].all():
                     break

@@ -372,3 +372,23 @@ def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
     # where the wrist turns, the pass runs slower still: only there is the dwell not held
     assert 0.5 < rep["speed_held_fraction"] < 1.0
     assert rep["sprayed_time_s"] > 3.0 * rep["planned_spray_time_s"]
+
+
+def test_pose_that_collides_with_one_roll_is_solved_with_another(monkeypatch):
+    # a short pass 1.8 m in front of the rail, spraying along +y; the first solution from home
+    # bends the wrist to +x (link_5 near x = +0.1 m): a block there touches it, the same spray pose
+    # rolled by 180 degrees about the spray axis has the wrist at -x, clear of the block
+    import autoseg_sim.sim.replay as replay_mod
+
+    line = _line([-0.02, RAIL_Y + 1.8, 1.1], [0.02, RAIL_Y + 1.8, 1.1], [0, 1, 0], 3, 0.5)
+    block = _box([0.12, RAIL_Y + 1.35, 1.05], [0.3, RAIL_Y + 1.5, 1.25])
+    monkeypatch.setattr(replay_mod, "COLLISION_ROLLS", ())
+    with Replayer(block, RIGHT) as rp:
+        plain = rp.run(line).report
+    assert plain["unreachable"] == 0 and plain["collisions_body"] > 0
+    monkeypatch.undo()
+    with Replayer(block, RIGHT) as rp:
+        res = rp.run(line)
+    rep = res.report
+    assert rep["unreachable"] == 0 and rep["collisions"] == 0 and res.reached.spray_on.all()
+    assert rep["max_position_error_mm"] <= 1.0 and rep["max_angle_error_deg"] <= 1.0
