@@ -82,6 +82,15 @@ RETRY_EVERY = 4
 #: Rolls about the spray axis (rad) tried, in order, for a reached pose that collides: the bell is
 #: axisymmetric, so each is the same spray pose with the wrist and arm elsewhere.
 COLLISION_ROLLS = (math.pi, math.pi / 2, -math.pi / 2)
+#: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
+#: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
+JUMP_RAD = 0.2
+
+
+def _arm_step(robot: "SimRobot", q: np.ndarray, q_prev: np.ndarray) -> float:
+    """Largest revolute-joint step from ``q_prev`` to ``q``, rad."""
+    rev = ~np.asarray(robot.model.prismatic, bool)
+    return float(np.max(np.abs(np.asarray(q)[rev] - np.asarray(q_prev)[rev])))
 
 
 @dataclass
@@ -351,6 +360,13 @@ class Replayer:
             # retries: at the first failure, then every RETRY_EVERY (every 2nd while no
             # waypoint of the run has been reached: looking for a way in)
             sol = robot.ik.solve(T, seed, retry=fails % (RETRY_EVERY if reached_any else 2) == 0)
+            if sol.reached and reached_any and _arm_step(robot, sol.q, q) > JUMP_RAD:
+                # a joint jump (a wrist flip near the straight wrist, a branch change): the same
+                # spray pose rolled about its axis may continue smoothly from the seed
+                for roll in COLLISION_ROLLS:
+                    alt = robot.ik.solve_rolled(T, q, roll)
+                    if alt.reached and _arm_step(robot, alt.q, q) < _arm_step(robot, sol.q, q):
+                        sol = alt
             if free is not None:
                 ok = sol.reached and self._free_of_body(robot, sol)
                 if sol.reached and not ok:
@@ -500,6 +516,7 @@ class Replayer:
         # not reach are passed through on the way (joint interpolation, spray off)
         scalings: list[TimeScaling] = []
         pass_records: list[dict] = []  # the passes run slower than planned, with their flow
+        joint_jumps = 0  # sprayed segments on which a revolute joint steps by more than JUMP_RAD
         gap_masks = []
         timelines = []  # per robot: (time of every state, q of every state)
         for r, seq in zip(robots, states):
@@ -522,6 +539,11 @@ class Replayer:
             seq_ok = [s for s, o in zip(seq, ok) if o]
             pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
                 (np.full(len(seq_ok) - 1, -1, np.int64), [], np.zeros(0))
+            sprayed_seg = np.array([a.spray and b.spray and b.pidx - a.pidx <= 1.0 + 1e-9
+                                    for a, b in zip(seq_ok[:-1], seq_ok[1:])], bool)
+            steps = np.abs(np.diff(q[:, ~np.asarray(r.model.prismatic, bool)], axis=0)).max(axis=1) \
+                if len(q) > 1 else np.zeros(0)
+            joint_jumps += int(np.sum(sprayed_seg & (steps > JUMP_RAD))) if len(steps) else 0
             lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
             hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
             if cfg.hold_pass_speed:
@@ -642,6 +664,7 @@ class Replayer:
         report.update(speed_report(traj, reached, result_arrays["planned_index"], pass_records,
                                    cfg.max_reported))
         report["untracked_segments"] = int(untracked)
+        report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(breaks)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report, **result_arrays)

@@ -102,6 +102,7 @@ def test_free_roll_joint_stays_put_along_a_curved_pass(free):
     assert res.report["unreachable"] == 0
     q = res.tracks[0].q
     assert np.ptp(q[:, 6]) == 0.0 and q[0, 6] == free.booth.robots[0].model.home()[6]
+    assert res.report["joint_jumps"] == 0
     assert np.ptp(q[:, 1:6], axis=0).max() > 0.5  # the arm did move
 
 
@@ -392,3 +393,14 @@ def test_pose_that_collides_with_one_roll_is_solved_with_another(monkeypatch):
     rep = res.report
     assert rep["unreachable"] == 0 and rep["collisions"] == 0 and res.reached.spray_on.all()
     assert rep["max_position_error_mm"] <= 1.0 and rep["max_angle_error_deg"] <= 1.0
+
+
+def test_joint_jumps_are_counted(free):
+    # the spray axis tips by 60 degrees between two sprayed waypoints 1 cm apart: some joint
+    # must step by about a radian there
+    P = np.array([[-0.01, RAIL_Y + 1.8, 1.1], [0.0, RAIL_Y + 1.8, 1.1], [0.01, RAIL_Y + 1.8, 1.1]])
+    a = np.radians(60)
+    traj = Trajectory([0.0, 0.01, 0.02], _poses(P, [[0, 1, 0], [0, 1, 0], [0, np.cos(a), -np.sin(a)]]),
+                      np.ones(3, bool))
+    rep = free.run(traj).report
+    assert rep["unreachable"] == 0 and rep["joint_jumps"] >= 1
