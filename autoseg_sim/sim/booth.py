@@ -23,6 +23,7 @@ Example
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import tempfile
@@ -60,13 +61,51 @@ def _rz(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+#: The automatic booth (``layout = "auto"``) follows the one made by hand for the ``focus`` body
+#: (4.3 x 1.8 x 1.45 m): rails 1.5 m from the body's sides, reaching beyond each end of the body by
+#: 0.85 m (a 6 m rail), rail tops on the floor.  There the default robot reaches 99.7 % of the
+#: waypoints, while rails 1.9 m from the centre line 0.3 m up left the lower door passes out of
+#: reach (the scene file's measurement).
+AUTO_SIDE_GAP_M = 1.5
+AUTO_RAIL_OVERHANG_M = 0.85
+#: The floor is taken this far below the body's lowest point (a car's ground clearance is about
+#: 0.15-0.2 m; the ``focus`` body is cut at 0.22 m above its ground).
+AUTO_GROUND_CLEARANCE_M = 0.2
+
+
+def resolve_layout(config: RobotConfig, bounds: np.ndarray | None) -> RobotConfig:
+    """The booth of ``config`` with the automatic layout worked out for a body's ``bounds (2, 3)``.
+
+    ``layout = "fixed"`` (or no body) keeps the config's own booth keys.  ``"auto"`` centres the
+    rails on the body's bounding box, ``AUTO_SIDE_GAP_M`` from its sides, the body's length plus
+    ``AUTO_RAIL_OVERHANG_M`` at each end long, rail tops ``AUTO_GROUND_CLEARANCE_M`` below its
+    lowest point: any car-sized body gets a booth that fits its length and width.
+
+    Example
+    -------
+    >>> cfg = resolve_layout(RobotConfig(), np.array([[-2.5, -0.95, 0.15], [2.5, 0.95, 1.5]]))
+    >>> cfg.layout, round(cfg.rail_length_m, 3), round(cfg.lateral_offset_m, 3), round(cfg.rail_height_m, 3)
+    ('fixed', 6.7, 2.45, -0.2)
+    """
+    if config.layout == "fixed" or bounds is None:
+        return config
+    b = np.asarray(bounds, float)
+    length, width = float(b[1, 0] - b[0, 0]), float(b[1, 1] - b[0, 1])
+    return dataclasses.replace(config, layout="fixed", center_on_surface=True,
+                               lateral_offset_m=0.5 * width + AUTO_SIDE_GAP_M,
+                               rail_length_m=length + 2.0 * AUTO_RAIL_OVERHANG_M,
+                               rail_height_m=-AUTO_GROUND_CLEARANCE_M)
+
+
 def booth_layout(bounds: np.ndarray | None, config: RobotConfig) -> list[RobotPlacement]:
     """Rail frames of the booth's robots.
 
     ``bounds (2, 3)``: the body's bounding box (min, max) in metres, or None (booth at
-    the origin).  With ``config.center_on_surface`` and bounds, the rails are centred on
-    the box in x and y and the rail tops are ``rail_height_m`` above its lowest point.
+    the origin).  The layout is first resolved (``resolve_layout``).  With
+    ``config.center_on_surface`` and bounds, the rails are centred on the box in x and y
+    and the rail tops are ``rail_height_m`` above its lowest point.
     """
+    config = resolve_layout(config, bounds)
     if config.center_on_surface and bounds is not None:
         b = np.asarray(bounds, float)
         cx, cy, z0 = 0.5 * (b[0, 0] + b[1, 0]), 0.5 * (b[0, 1] + b[1, 1]), b[0, 2]
@@ -112,14 +151,14 @@ class Booth:
 
     def __init__(self, surface: Surface | None, config: RobotConfig | None = None,
                  body_via_file: bool | None = None):
-        self.config = config or RobotConfig()
+        bounds = None if surface is None else surface.bounds
+        self.config = resolve_layout(config or RobotConfig(), bounds)  # the booth as laid out
         cfg = self.config
         base_model = load_robot_model(cfg.urdf or None)
         self.model = base_model.with_limits(rail_half_travel_m=0.5 * cfg.rail_length_m,
                                             velocity_scale=cfg.velocity_scale,
                                             acceleration=cfg.acceleration_limits or None)
         self.surface = surface
-        bounds = None if surface is None else surface.bounds
         self.layout = booth_layout(bounds, cfg)
         self.client = p.connect(p.DIRECT)
         if self.client < 0:

@@ -5,6 +5,8 @@ out-of-range values raise ``InputError``).
 
 Booth frame
 -----------
+With ``layout = "auto"`` (the default) the booth keys below are worked out from
+the body's bounding box (``booth.resolve_layout``); ``"fixed"`` keeps them as given.
 The car runs along world x; "left" is +y (ISO 8855 vehicle axes: x forward, y
 left, z up).  With ``center_on_surface`` (default) the booth is centred on the
 car body's bounding box: the rails run along x through the box centre, at
@@ -15,9 +17,9 @@ centre at ``x = rail_center_x_m``).  Each robot faces the car.
 
 Example
 -------
->>> cfg = RobotConfig.from_mapping({"lateral_offset_m": 2.0, "sides": "left"})
->>> cfg.lateral_offset_m, cfg.robot_names
-(2.0, ('left',))
+>>> cfg = RobotConfig.from_mapping({"layout": "fixed", "lateral_offset_m": 2.0, "sides": "left"})
+>>> cfg.lateral_offset_m, cfg.robot_names, cfg.collision_margin_m
+(2.0, ('left',), 0.02)
 >>> RobotConfig.from_mapping({"angle_tolerance_deg": 0})
 Traceback (most recent call last):
 ...
@@ -42,6 +44,12 @@ class RobotConfig(ConfigTable):
     sides: str = field(default="both", metadata={
         "choices": ("both", "left", "right"), "doc": "which robots the booth has: one on each side of the car, "
                                                      "or only one"})
+    layout: str = field(default="auto", metadata={
+        "choices": ("auto", "fixed"),
+        "doc": "booth from the body's extents (auto: rails along the body 1.5 m from its sides, its length "
+               "plus 0.85 m at each end long, on the floor 0.2 m below its lowest point; sim.booth.resolve_layout) "
+               "or from the keys lateral_offset_m, rail_length_m, rail_height_m, center_on_surface and "
+               "rail_center_x_m (fixed)"})
     lateral_offset_m: float = field(default=2.4, metadata={
         "gt": 0.0, "max": 50.0, "unit": "m", "doc": "distance of each rail from the car's centre line (2.4 m: the arm reaches "
                                        "from the rocker panel to the roof's centre line of a 1.8 m wide, 1.45 m "

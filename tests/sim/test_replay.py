@@ -17,7 +17,7 @@ from autoseg_sim.sim.replay import Replayer
 from autoseg_sim.trajectory import Trajectory
 
 RAIL_Y = -2.4
-RIGHT = RobotConfig(sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y)
+RIGHT = RobotConfig(layout="fixed", sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y)
 
 
 def _poses(points, axes) -> np.ndarray:
@@ -216,7 +216,7 @@ def _traj(parts) -> Trajectory:
 def test_booth_gives_each_side_to_its_robot():
     # a 1.8 m wide box body between the two rails; cell 0 on its left side (+y), cell 1 right
     body = _box([-1.0, -0.9, 0.3], [1.0, 0.9, 1.4])
-    cfg = RobotConfig(center_on_surface=False, lateral_offset_m=2.4)
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4)
     with Replayer(body, cfg) as rp:
         res = rp.run(_traj([_side_cell(+1, 0), _side_cell(-1, 1)]))
     rep = res.report
@@ -234,7 +234,7 @@ def test_booth_gives_each_side_to_its_robot():
 
 def test_cell_on_both_sides_is_split_between_the_robots():
     # one cell with a pass on each side of a 1.8 m body: no single robot reaches it whole
-    cfg = RobotConfig(center_on_surface=False, lateral_offset_m=2.4, check_collisions=False)
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4, check_collisions=False)
     with Replayer(None, cfg) as rp:
         res = rp.run(_traj([_side_cell(+1, 0), _side_cell(-1, 0)]))
     rep = res.report
@@ -274,7 +274,7 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     # slow enough that the joints need no time scaling over the convex dome
     traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1,
                                        "speed_m_s": 0.5}).trajectory
-    cfg = RobotConfig(sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y,
+    cfg = RobotConfig(layout="fixed", sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y,
                       acceleration_limits=(1e3,) * 7, rest_at_ends=False)
     with Replayer(surf, cfg) as rp:
         res = rp.run(traj)
@@ -336,7 +336,7 @@ def test_straight_pass_over_a_plate_is_held_and_paints_the_ideal_film(plate):
     assert np.all(res.reached.flow_scale == 1.0)
     assert _film_rms(plate, traj, res.reached) <= 0.01
     # without holding, the same limits slow the pass ends and the film there thickens
-    cfg = RobotConfig(**{**{f: getattr(RIGHT, f) for f in ("sides", "center_on_surface", "lateral_offset_m")},
+    cfg = RobotConfig(**{**{f: getattr(RIGHT, f) for f in ("layout", "sides", "center_on_surface", "lateral_offset_m")},
                          "hold_pass_speed": False})
     with Replayer(plate, cfg) as rp:
         loose = rp.run(traj).report
