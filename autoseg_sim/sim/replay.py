@@ -13,7 +13,12 @@
    block's first waypoint, then each waypoint from the previous solution; see
    ``ik.IKSolver``) and checked for collisions with the body and itself; by the
    other robot too only when the nearest does not reach all of it without
-   collision (``cell_scores`` is None for a robot not tried).  Each cell goes to the robot with
+   collision (``cell_scores`` is None for a robot not tried).  The bell is
+   axisymmetric, so a solved pose that touches the body, or that jumps from the
+   one before (a revolute joint steps more than ``JUMP_RAD``), is solved again
+   with the target rolled about the spray axis (``COLLISION_ROLLS``) and the
+   collision-free, or the smoothest, solution is kept; the last joint, when it
+   only turns the bell about its axis, keeps its value (``ik.IKSolver``).  Each cell goes to the robot with
    the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
    whole is split between the two, waypoint by waypoint, when the other robot
