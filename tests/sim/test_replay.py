@@ -279,7 +279,9 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     with Replayer(surf, cfg) as rp:
         res = rp.run(traj)
     assert res.report["unreachable"] == 0 and res.report["collisions"] == 0
-    assert res.report["time_scaling"]["factor"] < 1.001  # (essentially) no scaling needed
+    # (essentially) no scaling needed; a pass that needs a little is run that much slower with its
+    # flow scaled to match, so the film below still equals the plan's
+    assert res.report["time_scaling"]["factor"] < 1.02 and res.report["speed_held_fraction"] == 1.0
     f_plan = deposition.deposit(surf, traj).thickness_um
     f_robot = deposition.deposit(surf, res.reached).thickness_um
     rms = np.sqrt(np.mean((f_robot - f_plan) ** 2)) / np.sqrt(np.mean(f_plan ** 2))
