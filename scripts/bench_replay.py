@@ -185,6 +185,7 @@ def main(argv=None) -> int:
         "sprayed_time_s": rep["sprayed_time_s"],
         "min_joint_limit_margin_rad": rep["min_joint_limit_margin_rad"],
         "joint_jumps": rep["joint_jumps"],
+        "min_clearance_m": rep["min_clearance_m"],
         "rail_travel_m": rep["rail_travel_m"],
         "collision_kinds": rep["collision_kinds"],
         "time_scaling": rep["time_scaling"],

@@ -98,8 +98,12 @@ class CollisionChecker:
         self._links = {int(b): links for _, (b, links) in robots.items()}
         self._obstacle_of_body = {int(b): name for name, b in obstacles.items()}
         # contacts are kept by the narrow phase up to the breaking threshold (0.02 m by default)
-        p.setPhysicsEngineParameter(contactBreakingThreshold=max(0.02, self.margin_m + 0.01),
-                                    physicsClientId=client)
+        #: distances are seen up to this (m): a clearance at least this large is reported as this
+        self.checked_distance_m = max(0.02, self.margin_m + 0.01)
+        p.setPhysicsEngineParameter(contactBreakingThreshold=self.checked_distance_m, physicsClientId=client)
+        #: smallest robot-obstacle or robot-robot distance of the last ``contacts()`` call, at most
+        #: ``checked_distance_m``
+        self.last_clearance_m = self.checked_distance_m
 
     def _link_name(self, body: int, link: int) -> str:
         links = self._links.get(body)
@@ -112,12 +116,15 @@ class CollisionChecker:
         p.performCollisionDetection(physicsClientId=self.client)
         out = []
         seen_pairs = set()
+        clearance = self.checked_distance_m
         for c in p.getContactPoints(physicsClientId=self.client):
             a, b, la, lb, pos, pos_b, dist = c[1], c[2], c[3], c[4], c[5], c[6], c[8]
-            if dist >= self.margin_m:
-                continue
             ra, rb = self._robot_of_body.get(a), self._robot_of_body.get(b)
             if ra is None and rb is None:
+                continue
+            if a != b:  # a robot against the body, an obstacle or the other robot
+                clearance = min(clearance, float(dist))
+            if dist >= self.margin_m:
                 continue
             if ra is None:  # put the robot first
                 a, b, la, lb, ra, rb = b, a, lb, la, rb, ra
@@ -135,4 +142,5 @@ class CollisionChecker:
             out.append(Contact(kind, ra, self._link_name(a, la), other, other_link,
                                (float(pos[0]), float(pos[1]), float(pos[2])), float(dist),
                                (float(pos_b[0]), float(pos_b[1]), float(pos_b[2]))))
+        self.last_clearance_m = clearance
         return out

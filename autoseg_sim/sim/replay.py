@@ -764,11 +764,13 @@ class Replayer:
         for r, Qr in zip(robots, Q):  # a robot without work stays parked
             if Qr is None:
                 r.ik.set_q(r.model.park())
+        clearance = np.full(len(ts), self.booth.checker.checked_distance_m)
         for s, t in enumerate(ts):
             for r, Qr in zip(robots, Q):
                 if Qr is not None:
                     r.ik.set_q(Qr[s])
             contacts = self.booth.checker.contacts()
+            clearance[s] = self.booth.checker.last_clearance_m
             if not contacts:
                 continue
             colliding += 1
@@ -794,7 +796,9 @@ class Replayer:
                              planned_waypoint=float(tr.planned_index[j]))
                     events.append(d)
         return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
-                        **{f"colliding_{k}": int(v) for k, v in by_kind.items()}}
+                        **{f"colliding_{k}": int(v) for k, v in by_kind.items()},
+                        "min_clearance_m": float(clearance.min()) if len(clearance) else None,
+                        "clearance_checked_m": float(self.booth.checker.checked_distance_m)}
 
     # ------------------------------------------------------------ report
     def _joint_margin(self, tracks) -> float:
@@ -879,6 +883,8 @@ class Replayer:
             "collisions_robot": int(coll.get("colliding_robot", 0)),
             "collisions_self": int(coll.get("colliding_self", 0)),
             "collision_margin_m": float(cfg.collision_margin_m),
+            "min_clearance_m": coll.get("min_clearance_m"),
+            "clearance_checked_m": coll.get("clearance_checked_m"),
             "min_joint_limit_margin_rad": self._joint_margin(tracks),
             "rail_travel_m": {name: v["rail_travel_m"] for name, v in per_robot.items()},
             "collision_samples": int(coll["samples"]),

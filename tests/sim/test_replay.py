@@ -177,6 +177,7 @@ def test_arm_driven_through_a_box_collides(via_file):
         assert np.all(on_box >= lo - 1e-3) and np.all(on_box <= hi + 1e-3)
         assert e["distance_m"] < RIGHT.collision_margin_m == rep["collision_margin_m"] == 0.02
     assert min(e["distance_m"] for e in rep["collision_events"]) < 0  # it goes through
+    assert rep["min_clearance_m"] == pytest.approx(min(e["distance_m"] for e in rep["collision_events"]))
     assert rep["collisions_body"] == rep["collisions"] and rep["collisions_robot"] == 0
     # the colliding waypoints are those whose bell is inside the box (|x| < 0.2 + bell radius)
     xs = np.array([line.positions[int(round(e["planned_waypoint"])), 0] for e in rep["collision_events"]])
@@ -185,7 +186,8 @@ def test_arm_driven_through_a_box_collides(via_file):
 
 def test_same_motion_in_free_space_and_in_a_concave_slot_has_no_collision(free):
     line = _line([-0.15, RAIL_Y + 2.0, 1.0], [0.15, RAIL_Y + 2.0, 1.0], [0, 1, 0], 13, 0.5)
-    assert free.run(line).report["collisions"] == 0
+    rep = free.run(line).report
+    assert rep["collisions"] == 0 and rep["min_clearance_m"] == rep["clearance_checked_m"]  # nothing near
     # two walls either side of the pass: their convex hull would contain the bell, the
     # concave triangle mesh does not
     walls = [_box([-0.6, RAIL_Y + 1.2, 0.5], [-0.45, RAIL_Y + 2.4, 1.5]),
@@ -196,6 +198,7 @@ def test_same_motion_in_free_space_and_in_a_concave_slot_has_no_collision(free):
         rep = rp.run(line).report
     assert rep["unreachable"] == 0 and rep["collisions"] == 0
     assert rep["collision_samples"] >= len(line)
+    assert rep["min_clearance_m"] >= rep["collision_margin_m"]
 
 
 def _side_cell(side: float, cell: int, x0=-0.3, x1=0.3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
