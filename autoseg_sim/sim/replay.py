@@ -87,6 +87,9 @@ RETRY_EVERY = 4
 #: Rolls about the spray axis (rad) tried, in order, for a reached pose that collides: the bell is
 #: axisymmetric, so each is the same spray pose with the wrist and arm elsewhere.
 COLLISION_ROLLS = (math.pi, math.pi / 2, -math.pi / 2)
+#: Carriage shifts along the rail (m) tried, in order, when no roll frees a colliding pose: the arm
+#: then reaches the same spray pose from further along the car.
+COLLISION_RAIL_SHIFTS_M = (0.4, -0.4, 0.8, -0.8)
 #: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
 #: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
 JUMP_RAD = 0.2
@@ -375,11 +378,7 @@ class Replayer:
             if free is not None:
                 ok = sol.reached and self._free_of_body(robot, sol)
                 if sol.reached and not ok:
-                    for roll in COLLISION_ROLLS:
-                        alt = robot.ik.solve_rolled(T, seed, roll)
-                        if alt.reached and self._free_of_body(robot, alt):
-                            sol, ok = alt, True
-                            break
+                    sol, ok = self._collision_free_alternative(robot, T, seed, sol)
                 free[i] = ok
             out[i] = sol
             if sol.reached:
@@ -389,6 +388,29 @@ class Replayer:
             else:
                 fails += 1
         return out
+
+    def _collision_free_alternative(self, robot: SimRobot, T: np.ndarray, seed: np.ndarray,
+                                    sol: IKSolution) -> tuple[IKSolution, bool]:
+        """Another solution of the spray pose ``T`` for a ``sol`` that touches the body: rolled about
+        the spray axis (``COLLISION_ROLLS``), then with the carriage shifted along the rail
+        (``COLLISION_RAIL_SHIFTS_M``).  Returns (solution, collision-free); ``sol`` when none is."""
+        for roll in COLLISION_ROLLS:
+            alt = robot.ik.solve_rolled(T, seed, roll)
+            if alt.reached and self._free_of_body(robot, alt):
+                return alt, True
+        m = robot.model
+        rail = np.flatnonzero(np.asarray(m.prismatic, bool))
+        if len(rail) == 1:
+            k = int(rail[0])
+            for shift in COLLISION_RAIL_SHIFTS_M:
+                s2 = np.array(seed, float)
+                s2[k] = float(np.clip(s2[k] + shift, m.lower[k], m.upper[k]))
+                if s2[k] == seed[k]:
+                    continue
+                alt = robot.ik.solve_rolled(T, s2, 0.0)
+                if alt.reached and self._free_of_body(robot, alt):
+                    return alt, True
+        return sol, False
 
     def _free_of_body(self, robot: SimRobot, sol: IKSolution) -> bool:
         """No body or self contact for ``robot`` at ``sol.q`` (other robots parked)."""

@@ -389,15 +389,23 @@ def test_pose_that_collides_with_one_roll_is_solved_with_another(monkeypatch):
     line = _line([-0.02, RAIL_Y + 1.8, 1.1], [0.02, RAIL_Y + 1.8, 1.1], [0, 1, 0], 3, 0.5)
     block = _box([0.12, RAIL_Y + 1.35, 1.05], [0.3, RAIL_Y + 1.5, 1.25])
     monkeypatch.setattr(replay_mod, "COLLISION_ROLLS", ())
+    monkeypatch.setattr(replay_mod, "COLLISION_RAIL_SHIFTS_M", ())
     with Replayer(block, RIGHT) as rp:
         plain = rp.run(line).report
     assert plain["unreachable"] == 0 and plain["collisions_body"] > 0
-    monkeypatch.undo()
+    monkeypatch.setattr(replay_mod, "COLLISION_RAIL_SHIFTS_M", ())  # the rolls alone free it
+    monkeypatch.setattr(replay_mod, "COLLISION_ROLLS", (np.pi, np.pi / 2, -np.pi / 2))
     with Replayer(block, RIGHT) as rp:
         res = rp.run(line)
     rep = res.report
     assert rep["unreachable"] == 0 and rep["collisions"] == 0 and res.reached.spray_on.all()
     assert rep["max_position_error_mm"] <= 1.0 and rep["max_angle_error_deg"] <= 1.0
+    # with the rolls off, the carriage shifted along the rail frees it too
+    monkeypatch.setattr(replay_mod, "COLLISION_ROLLS", ())
+    monkeypatch.setattr(replay_mod, "COLLISION_RAIL_SHIFTS_M", (0.4, -0.4, 0.8, -0.8))
+    with Replayer(block, RIGHT) as rp:
+        rep = rp.run(line).report
+    assert rep["unreachable"] == 0 and rep["collisions"] == 0
 
 
 def test_joint_jumps_are_counted(free):
