@@ -164,6 +164,53 @@ def _save(fig, path: str | os.PathLike) -> None:
     plt.close(fig)
 
 
+@dataclass(frozen=True)
+class _Row:
+    """One row of views: per-face values, colour range and map, colour-bar label and marks."""
+
+    values: np.ndarray
+    vmin: float
+    vmax: float
+    cmap: object
+    label: str
+    marks: Sequence[tuple[float, str]] = ()
+    nan_color: tuple = (0.75, 0.75, 0.75, 1.0)
+
+
+def _render_rows(surface: Surface, rows: Sequence[_Row], path, views: Sequence[View], title: str,
+                 size_px: tuple[int, int]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib import gridspec as mgs
+
+    dpi = 100
+    fig = plt.figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
+    top = 1.0 - 0.12 * 560.0 / size_px[1]
+    gs = mgs.GridSpec(len(rows), len(views) + 1, width_ratios=[1] * len(views) + [0.06], wspace=0.02,
+                      hspace=0.12, left=0.01, right=0.93, top=top, bottom=0.04)
+    for r, row in enumerate(rows):
+        vals = np.asarray(row.values, dtype=np.float64)
+        finite = np.isfinite(vals)
+        norm = matplotlib.colors.Normalize(vmin=row.vmin, vmax=row.vmax, clip=True)
+        cm = matplotlib.colormaps[row.cmap] if isinstance(row.cmap, str) else row.cmap
+        rgba = cm(norm(np.where(finite, vals, row.vmin)))
+        rgba[~finite] = row.nan_color
+        _draw_views(fig, surface, rgba, views, [gs[r, k] for k in range(len(views))])
+        cax = fig.add_subplot(gs[r, len(views)])
+        cb = fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cm), cax=cax)
+        cb.set_label(row.label)
+        for value, text in row.marks:
+            if row.vmin <= value <= row.vmax:
+                cax.axhline(value, color="red", linewidth=2)
+                cax.text(-0.4, norm(value), text, transform=cax.transAxes, color="red", fontsize=8,
+                         va="center", ha="right")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    _save(fig, path)
+
+
 def render_scalar_field(
     surface: Surface,
     face_values: np.ndarray,
@@ -188,12 +235,6 @@ def render_scalar_field(
     vmin, vmax : colour range (default: 2nd and 98th percentiles)
     marks : values to mark on the colour bar, e.g. ``[(20.0, "target")]``
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    from matplotlib import gridspec as mgs
-
     vals = np.asarray(face_values, dtype=np.float64)
     finite = np.isfinite(vals)
     if vmin is None:
@@ -202,26 +243,29 @@ def render_scalar_field(
         vmax = float(np.percentile(vals[finite], 98)) if finite.any() else 1.0
     if not vmax > vmin:
         vmax = vmin + 1.0
-    norm = matplotlib.colors.Normalize(vmin=vmin, vmax=vmax, clip=True)
-    cm = matplotlib.colormaps[cmap]
-    rgba = cm(norm(np.where(finite, vals, vmin)))
-    rgba[~finite] = nan_color
-    dpi = 100
-    fig = plt.figure(figsize=(size_px[0] / dpi, size_px[1] / dpi), dpi=dpi)
-    gs = mgs.GridSpec(1, len(views) + 1, width_ratios=[1] * len(views) + [0.06], wspace=0.02,
-                      left=0.01, right=0.93, top=0.88, bottom=0.04)
-    _draw_views(fig, surface, rgba, views, [gs[0, k] for k in range(len(views))])
-    cax = fig.add_subplot(gs[0, len(views)])
-    cb = fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cm), cax=cax)
-    cb.set_label(label)
-    for value, text in marks:
-        if vmin <= value <= vmax:
-            cax.axhline(value, color="red", linewidth=2)
-            cax.text(-0.4, norm(value), text, transform=cax.transAxes, color="red", fontsize=8,
-                     va="center", ha="right")
-    if title:
-        fig.suptitle(title, fontsize=11)
-    _save(fig, path)
+    _render_rows(surface, [_Row(vals, float(vmin), float(vmax), cmap, label, tuple(marks), tuple(nan_color))],
+                 path, views, title, size_px)
+
+
+def deviation_colormap(tolerance_fraction: float, range_fraction: float):
+    """A diverging colour map over ``-range .. +range`` (relative deviation from the target): blues for
+    too thin, reds for too thick, a flat neutral grey within the tolerance band, so out-of-spec areas
+    stand out.
+
+    >>> cm = deviation_colormap(0.1, 0.3)
+    >>> [tuple(round(float(c), 2) for c in cm(x)[:3]) for x in (0.45, 0.55)]        # both inside +-10 %
+    [(0.9, 0.9, 0.9), (0.9, 0.9, 0.9)]
+    """
+    from matplotlib.colors import LinearSegmentedColormap
+
+    R = float(range_fraction)
+    t = min(float(tolerance_fraction), 0.999 * R)
+    a, b = 0.5 - 0.5 * t / R, 0.5 + 0.5 * t / R
+    eps = 1e-6
+    neutral = (0.9, 0.9, 0.9)
+    stops = [(0.0, (0.02, 0.19, 0.38)), (max(a - eps, eps), (0.57, 0.77, 0.87)), (a, neutral), (b, neutral),
+             (min(b + eps, 1 - eps), (0.96, 0.65, 0.51)), (1.0, (0.4, 0.0, 0.05))]
+    return LinearSegmentedColormap.from_list("film_deviation", stops)
 
 
 def render_cells(
@@ -284,9 +328,15 @@ def render_thickness(
     cmap: str = "viridis",
     views: Sequence[View] = DEFAULT_VIEWS,
     title: str = "",
+    tolerance_fraction: float = 0.1,
+    deviation_range_fraction: float | None = None,
+    face_mask: np.ndarray | None = None,
 ) -> tuple[float, float]:
     """``thickness.png``: the film (per vertex of ``surface``, um) as a heat map from ``views`` (default
-    three), with a colour bar in micrometres and the target marked on it.
+    three), with a colour bar in micrometres and the target marked on it; with a target, a second row
+    shows the deviation from it in percent on ``deviation_colormap`` (tolerance band neutral grey,
+    thin blue, thick red; range +-``deviation_range_fraction``, default three tolerances), faces off
+    the paint target ``face_mask`` grey.
 
     The colour range is fixed, as in the recording: ``0 .. vmax_um``, by default ``max_factor x target``
     (else the largest thickness).  Returns the range ``(0, vmax)`` in um.
@@ -300,8 +350,20 @@ def render_thickness(
             vmax_um = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
     marks = [] if target_thickness_um is None else [(float(target_thickness_um),
                                                      f"target {target_thickness_um:g}")]
-    render_scalar_field(surface, vertex_to_face(surface, th), path, label="film thickness (um)", vmin=0.0,
-                        vmax=float(vmax_um), cmap=cmap, marks=marks, views=views, title=title)
+    face = vertex_to_face(surface, th)
+    rows = [_Row(face, 0.0, float(vmax_um), cmap, "film thickness (um)", tuple(marks))]
+    size = (1500, 560)
+    if target_thickness_um is not None and target_thickness_um > 0:
+        tol = float(tolerance_fraction)
+        R = float(deviation_range_fraction) if deviation_range_fraction else 3.0 * tol
+        dev = 100.0 * (face / float(target_thickness_um) - 1.0)
+        if face_mask is not None:
+            dev = np.where(np.asarray(face_mask, dtype=bool), dev, np.nan)
+        rows.append(_Row(dev, -100.0 * R, 100.0 * R, deviation_colormap(tol, R),
+                         f"deviation from target (%), +-{100 * tol:g} % grey",
+                         ((-100.0 * tol, f"-{100 * tol:g}%"), (100.0 * tol, f"+{100 * tol:g}%"))))
+        size = (1500, 1060)
+    _render_rows(surface, rows, path, views, title, size)
     return 0.0, float(vmax_um)
 
 

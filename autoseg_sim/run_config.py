@@ -51,6 +51,7 @@ TABLES: dict[str, str] = {
     "geometric": "autoseg_sim.segmentation.geometric:GeometricConfig",
     "topological": "autoseg_sim.segmentation.topological:TopologicalConfig",
     "plan": "autoseg_sim.planning.plan:PlanConfig",
+    "path": "autoseg_sim.planning.path_config:PathConfig",
     "spray": "autoseg_sim.paint.spray_profiles:SprayConfig",
     "robot": "autoseg_sim.sim.config:RobotConfig",
     "score": "autoseg_sim.paint.score:ScoreConfig",
@@ -162,6 +163,7 @@ class RunConfig:
     geometric: Any = None
     topological: Any = None
     plan: Any = None
+    path: Any = None
     spray: Any = None
     robot: Any = None
     score: Any = None

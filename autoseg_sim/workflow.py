@@ -35,7 +35,7 @@ from .errors import InputError
 from .job import Job, RunDir
 
 SEGMENT_TABLES = ("geometric", "topological")
-PLAN_TABLES = ("geometric", "topological", "plan", "spray", "paint")
+PLAN_TABLES = ("geometric", "topological", "plan", "path", "spray", "paint")
 DEFAULT_STAGES = ("geometric", "topological")
 
 Progress = Callable[[str, float], None]
@@ -227,8 +227,9 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
     if config.planner == "hierarchical":
         seg = segment_step(job, rd, DEFAULT_STAGES, progress=progress, reuse=reuse)
     progress("plan", 0.0)
-    result = plan(job.surface, seg, config, spray_config=job.config.spray,
-                  target_thickness_um=job.config.paint.target_thickness_um)
+    result = plan(job.surface, seg, config, path_config=job.config.path, spray_config=job.config.spray,
+                  target_thickness_um=job.config.paint.target_thickness_um,
+                  tolerance_fraction=job.config.paint.tolerance_fraction)
     progress("plan", 1.0)
     doc = result.to_json()
     doc["scene"] = scene_info(job)

@@ -231,8 +231,9 @@ def thickness_arrays(surface: Surface, result: DepositionResult, *, face_mask: n
 
     thickness_um (n,) per vertex; face_thickness_um (m,) mean of each face's
     vertices (the mean of the linear film over the face); paint_target (m,)
-    bool; vertex_area_m2 (n,) barycentric vertex areas; cell_labels (m,)
-    when given.
+    bool; vertex_area_m2 (n,) barycentric vertex areas; vertices (n, 3) m and
+    faces (m, 3) of the surface, so the film can be read without the scene;
+    cell_labels (m,) when given.
     """
     t = np.asarray(result.thickness_um, dtype=np.float64)
     if t.shape != (surface.n_vertices,):
@@ -246,6 +247,8 @@ def thickness_arrays(surface: Surface, result: DepositionResult, *, face_mask: n
         "face_thickness_um": t[surface.faces].mean(axis=1),
         "paint_target": mask,
         "vertex_area_m2": va,
+        "vertices": np.asarray(surface.vertices, dtype=np.float64),
+        "faces": np.asarray(surface.faces, dtype=np.int64),
     }
     if cell_labels is not None:
         lab = np.asarray(cell_labels, dtype=np.int64)

@@ -25,6 +25,18 @@ within one pattern radius (straight-line, Euclidean distance in 3D) of a
 boundary between two cells with the rest: the deposition across cell
 boundaries that the paper sets aside.
 
+``bands`` splits the paint target by the straight-line (Euclidean, 3D)
+distance from each face centroid to the nearest *free edge* (a border of
+the paint target: a boundary edge of the mesh, or an edge between a target
+face and one that is not painted -- window openings, wheel arches, panel
+ends) and to the nearest boundary between two cells (``BANDS``): within
+2 cm, 2-5 cm and 5-10 cm of a free edge, and, over 15 cm from every free
+edge, within 3 cm of a cell boundary or over 15 cm from both; plus the
+coarse split ``free_edge`` (within 5 cm of a free edge), ``seam`` (within
+5 cm of a cell boundary, not ``free_edge``) and ``interior`` (the rest).
+Each band has the statistics of ``film_statistics`` and its
+``area_fraction`` of the target.
+
 Example
 -------
 >>> import numpy as np
@@ -201,6 +213,104 @@ def boundary_band_faces(surface: Surface, cell_labels: np.ndarray, radius_m: flo
     return np.isfinite(d)
 
 
+def free_boundary_segments(surface: Surface, face_mask: np.ndarray | None = None) -> np.ndarray:
+    """(k, 2, 3) segments (metres) of the free boundary of the paint target ``face_mask`` (default every
+    face): boundary edges of the mesh on a target face, and edges between a target face and another.
+
+    Example
+    -------
+    >>> from autoseg_sim.geometry.primitives import plane
+    >>> s = Surface(*plane(1.0, 0.5, edge_length=0.1))
+    >>> seg = free_boundary_segments(s)
+    >>> round(float(np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1).sum()), 6)    # the perimeter
+    3.0
+    """
+    V = surface.vertices
+    m = np.ones(surface.n_faces, bool) if face_mask is None else np.asarray(face_mask, dtype=bool)
+    ef = surface.edge_faces
+    e = surface.edges
+    a_in = m[ef[:, 0]]
+    b_in = np.where(ef[:, 1] >= 0, m[np.maximum(ef[:, 1], 0)], False)
+    border = np.where(ef[:, 1] < 0, a_in, a_in != b_in)
+    return np.stack([V[e[border, 0]], V[e[border, 1]]], axis=1)
+
+
+def distance_to_segments(points: np.ndarray, segments: np.ndarray, max_m: float, step_m: float = 0.002) -> np.ndarray:
+    """(q,) straight-line distance (m) from ``points`` (q, 3) to the nearest of ``segments`` (k, 2, 3),
+    ``inf`` beyond ``max_m``.  The segments are sampled at most ``step_m`` apart, so a distance is
+    exact to within ``step_m / 2`` (and never under-estimated by more than that).
+
+    Example
+    -------
+    >>> seg = np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]])
+    >>> distance_to_segments(np.array([[0.5, 0.03, 0.0], [0.5, 0.3, 0.0]]), seg, 0.1).round(4).tolist()
+    [0.03, inf]
+    """
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    segs = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3)
+    if len(segs) == 0 or len(P) == 0:
+        return np.full(len(P), np.inf)
+    length = np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
+    n = np.maximum(1, np.ceil(length / step_m)).astype(np.int64)
+    rep = np.repeat(np.arange(len(segs)), n + 1)
+    k = np.arange(int((n + 1).sum())) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
+    t = (k / n[rep])[:, None]
+    pts = segs[rep, 0] * (1 - t) + segs[rep, 1] * t
+    d, _ = cKDTree(pts).query(P, k=1, distance_upper_bound=float(max_m))
+    return np.asarray(d, dtype=np.float64)
+
+
+#: The distance bands of ``score``'s ``bands``: name -> (free-edge distance range, cell-boundary
+#: distance range), metres, half-open ``[lo, hi)``.
+BANDS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "free_edge_0_2cm": ((0.0, 0.02), (0.0, math.inf)),
+    "free_edge_2_5cm": ((0.02, 0.05), (0.0, math.inf)),
+    "free_edge_5_10cm": ((0.05, 0.10), (0.0, math.inf)),
+    "free_edge_10_15cm": ((0.10, 0.15), (0.0, math.inf)),
+    "seam_0_3cm": ((0.15, math.inf), (0.0, 0.03)),
+    "seam_3_15cm": ((0.15, math.inf), (0.03, 0.15)),
+    "interior": ((0.15, math.inf), (0.15, math.inf)),
+    # the coarse split: free edge, seam, the rest (5 cm)
+    "free_edge": ((0.0, 0.05), (0.0, math.inf)),
+    "seam": ((0.05, math.inf), (0.0, 0.05)),
+    "rest": ((0.05, math.inf), (0.05, math.inf)),
+}
+
+
+def _within(d: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return (d >= lo) & ((d < hi) | (not math.isfinite(hi)))
+
+
+def band_masks(surface: Surface, face_mask: np.ndarray | None = None,
+               cell_labels: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """(m,) bool mask of the paint target faces in each band of ``BANDS`` (module doc); without
+    ``cell_labels`` no face is near a cell boundary.
+
+    Example
+    -------
+    >>> from autoseg_sim.geometry.primitives import plane
+    >>> s = Surface(*plane(1.0, 1.0, edge_length=0.02))
+    >>> lab = (s.face_centroids[:, 0] > 0.5).astype(np.int64)     # a seam at x = 0.5
+    >>> b = band_masks(s, None, lab)
+    >>> [round(float(s.face_areas[b[k]].sum()), 2) for k in ("free_edge_0_2cm", "seam_0_3cm", "interior")]
+    [0.08, 0.04, 0.28]
+    """
+    m = np.ones(surface.n_faces, bool) if face_mask is None else np.asarray(face_mask, dtype=bool)
+    C = surface.face_centroids
+    reach = max(hi if math.isfinite(hi) else lo for (a, b) in BANDS.values() for lo, hi in (a, b))
+    d_free = distance_to_segments(C, free_boundary_segments(surface, m), reach)
+    d_seam = np.full(surface.n_faces, np.inf)
+    if cell_labels is not None:
+        lab = np.where(m, np.asarray(cell_labels, dtype=np.int64), -1)
+        d_seam = distance_to_segments(C, cell_boundary_segments(surface, lab), reach)
+    out = {}
+    for name, ((f0, f1), (s0, s1)) in BANDS.items():
+        out[name] = m & _within(d_free, f0, f1) & _within(d_seam, s0, s1)
+    return out
+
+
 def _trajectory_counts(traj: Trajectory) -> tuple[int, int, dict[int, set]]:
     by_cell: dict[int, set] = {}
     for c, p in zip(traj.cell_id.tolist(), traj.pass_id.tolist()):
@@ -243,7 +353,7 @@ def score(
     -------
     dict with keys mean_um, std_um, cv, min_um, p05_um, p95_um, max_um, in_spec_fraction,
     coverage_fraction, transfer_efficiency, cycle_time_s, path_length_m, passes, turns, cells,
-    target, per_cell, boundary_band (``None`` where the input needed is not given).
+    target, per_cell, boundary_band, bands (``None`` where the input needed is not given).
     """
     if not isinstance(surface, Surface):
         raise InputError("score needs a Surface")
@@ -341,4 +451,13 @@ def score(
             "rest": rest_stats,
         }
     out["boundary_band"] = band_report
+    total = overall["area_m2"]
+    bands: dict[str, Any] = {"metric": "euclidean distance from face centroid to the nearest free-boundary "
+                                       "edge of the paint target and to the nearest cell-boundary edge"}
+    for name, sel in band_masks(surface, mask, labels).items():
+        b = np.flatnonzero(sel)
+        st = film_statistics(face_v[b], areas[b], target, tol, coverage_threshold)
+        st["area_fraction"] = st["area_m2"] / total if total > 0 else 0.0
+        bands[name] = st
+    out["bands"] = bands
     return out

@@ -51,7 +51,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.surface import Surface
 from .offset_passes import Pass
-from .tool_poses import smooth_pass, tool_frames
+from .tool_poses import pass_tool_frames
 
 #: Turning rate used to time pure re-orientations (rad/s).
 ANGULAR_SPEED_RAD_S = math.pi
@@ -60,8 +60,9 @@ ANGULAR_SPEED_RAD_S = math.pi
 @dataclass
 class Waypoints:
     """A run of waypoints: poses (k, 4, 4), spray (k,), cell (k,), pass (k,), the speed of each of
-    the k - 1 segments (m/s) and whether a segment keeps its speed exactly (passes and their
-    overshoots; other segments also wait for the tool to turn, see ``times_for``)."""
+    the k - 1 segments (m/s), whether a segment keeps its speed exactly (passes and their
+    overshoots; other segments also wait for the tool to turn, see ``times_for``) and the relative
+    paint flow of each segment (``Pass.flow``; 1 where nothing else is set)."""
 
     W: np.ndarray
     spray: np.ndarray
@@ -69,17 +70,26 @@ class Waypoints:
     pass_: np.ndarray
     seg_speed: np.ndarray
     seg_exact: np.ndarray = None
+    seg_flow: np.ndarray = None
 
     def __post_init__(self):
         if self.seg_exact is None:
             self.seg_exact = np.zeros(max(len(self.W) - 1, 0), dtype=bool)
+        if self.seg_flow is None:
+            self.seg_flow = np.ones(max(len(self.W) - 1, 0))
+
+    @property
+    def flow_scale(self) -> np.ndarray:
+        """(k,) relative flow per waypoint for ``Trajectory.flow_scale`` (segment i at waypoint i)."""
+        return np.r_[self.seg_flow, 1.0] if len(self.W) else np.zeros(0)
 
     def __len__(self) -> int:
         return len(self.W)
 
     def reversed(self) -> "Waypoints":
         return Waypoints(self.W[::-1].copy(), self.spray[::-1].copy(), self.cell[::-1].copy(),
-                         self.pass_[::-1].copy(), self.seg_speed[::-1].copy(), self.seg_exact[::-1].copy())
+                         self.pass_[::-1].copy(), self.seg_speed[::-1].copy(), self.seg_exact[::-1].copy(),
+                         self.seg_flow[::-1].copy())
 
     @staticmethod
     def join(parts: list["Waypoints"], link_speeds: list[float]) -> "Waypoints":
@@ -89,15 +99,18 @@ class Waypoints:
         spray = np.concatenate([p.spray for p in parts])
         cell = np.concatenate([p.cell for p in parts])
         pid = np.concatenate([p.pass_ for p in parts])
-        sp, ex = [], []
+        sp, ex, fl = [], [], []
         for i, p in enumerate(parts):
             sp.append(p.seg_speed)
             ex.append(p.seg_exact)
+            fl.append(p.seg_flow)
             if i + 1 < len(parts):
                 sp.append(np.array([link_speeds[i]]))
                 ex.append(np.zeros(1, dtype=bool))
+                fl.append(np.ones(1))
         return Waypoints(W, spray, cell, pid, np.concatenate(sp) if sp else np.zeros(0),
-                         np.concatenate(ex) if ex else np.zeros(0, dtype=bool))
+                         np.concatenate(ex) if ex else np.zeros(0, dtype=bool),
+                         np.concatenate(fl) if fl else np.zeros(0))
 
 
 def _unit(v):
@@ -333,15 +346,18 @@ class CellLinker:
     def pass_waypoints(self, p: Pass, pass_id: int) -> Waypoints:
         """Waypoints of one pass in its point order: overshoot in, the pass, overshoot out."""
         o = self.o
-        P, N = smooth_pass(p.points, p.normals, o.smoothing_m, p.closed)
-        T = p.reference_tangents if p.reference_tangents is not None else np.gradient(P, axis=0)
-        W = tool_frames(P, N, T, o.standoff_m)
+        P, N, W = pass_tool_frames(p.points, p.normals, p.reference_tangents, p.closed, o.standoff_m, o.smoothing_m)
+        flow = p.segment_flow()
         if p.closed:
             W = np.concatenate([W, W[:1]])
             k = len(W)
             pts = np.concatenate([P, P[:1]])
+            if p.flow is not None:
+                flow = np.r_[flow, 0.5 * (p.flow[-1] + p.flow[0])]
+            else:
+                flow = np.ones(k - 1)
             return Waypoints(W, np.ones(k, bool), np.full(k, p.cell, np.int64), np.full(k, pass_id, np.int64),
-                             self._pass_speeds(pts, W, p.speed_factor), np.ones(k - 1, dtype=bool))
+                             self._pass_speeds(pts, W, p.speed_factor), np.ones(k - 1, dtype=bool), flow)
         speeds = self._pass_speeds(P, W, p.speed_factor)
         reach = min(max(2.0 * float(np.linalg.norm(P[1] - P[0])), 0.02), p.length_m)
         t0 = _travel_tangent(P, N, False, reach)
@@ -365,8 +381,12 @@ class CellLinker:
             seg_v.append(speeds[-1:] if len(speeds) else np.array([o.speed_m_s]))
         Wall = np.concatenate(parts)
         k = len(Wall)
-        return Waypoints(Wall, np.concatenate(spray), np.full(k, p.cell, np.int64), np.full(k, pass_id, np.int64),
-                         np.concatenate(seg_v), np.ones(k - 1, dtype=bool))
+        spray_all = np.concatenate(spray)
+        seg_flow = np.ones(k - 1)
+        on = np.flatnonzero(spray_all[:-1] & spray_all[1:])  # the pass's own segments, in order
+        seg_flow[on] = flow[:len(on)]
+        return Waypoints(Wall, spray_all, np.full(k, p.cell, np.int64), np.full(k, pass_id, np.int64),
+                         np.concatenate(seg_v), np.ones(k - 1, dtype=bool), seg_flow)
 
     def turn(self, A: np.ndarray, tA: np.ndarray, B: np.ndarray, tB: np.ndarray, cell: int) -> Waypoints | None:
         """Waypoints strictly between the end pose A (leaving along tA) and the start pose B (arriving

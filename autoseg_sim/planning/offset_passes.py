@@ -62,6 +62,12 @@ class Pass:
         (>= 1; see ``area_speed_factors``)
     reference_tangents : (k, 3) unit tangents in the reference orientation
         (for the tool frame; see the module docstring)
+    flow : (k,) paint flow at each point relative to the nominal flow (None: 1 everywhere); the
+        segment from point i to i + 1 sprays at the mean of its two ends (set along free edges,
+        ``pass_modifiers.free_edges``)
+    edge : a pass added beyond a free edge (``pass_modifiers.free_edges``), not a level set of the cell
+    extension_m : (start, end) length by which the pass was extended past its cell's border at each
+        end, spray on, metres
     """
 
     points: np.ndarray
@@ -74,21 +80,39 @@ class Pass:
     fill: bool = False
     reference_tangents: np.ndarray = field(default=None, repr=False)
     speed_factor: float = 1.0
+    flow: np.ndarray | None = field(default=None, repr=False)
+    edge: bool = False
+    extension_m: tuple[float, float] = (0.0, 0.0)
 
     def with_cell(self, cell: int) -> "Pass":
         return replace(self, cell=int(cell))
 
     def reversed(self) -> "Pass":
         """The same pass painted the other way (curvature changes sign, reference tangents do not)."""
+        def rev(a):
+            return None if a is None else a[::-1].copy()
+
         return replace(self, points=self.points[::-1].copy(), normals=self.normals[::-1].copy(),
                        mean_geodesic_curvature_per_m=-self.mean_geodesic_curvature_per_m,
-                       reference_tangents=None if self.reference_tangents is None
-                       else self.reference_tangents[::-1].copy())
+                       reference_tangents=rev(self.reference_tangents), flow=rev(self.flow),
+                       extension_m=(self.extension_m[1], self.extension_m[0]))
+
+    def segment_flow(self) -> np.ndarray:
+        """(k - 1,) relative flow of each segment (the mean of its ends; ones without ``flow``)."""
+        k = len(self.points)
+        if self.flow is None:
+            return np.ones(max(k - 1, 0))
+        f = np.asarray(self.flow, dtype=np.float64)
+        return 0.5 * (f[:-1] + f[1:])
 
     def to_dict(self) -> dict:
-        return {"cell": self.cell, "length_m": self.length_m, "level_m": self.level_m, "closed": self.closed,
-                "fill": self.fill, "points": len(self.points), "speed_factor": self.speed_factor,
-                "mean_geodesic_curvature_per_m": self.mean_geodesic_curvature_per_m}
+        out = {"cell": self.cell, "length_m": self.length_m, "level_m": self.level_m, "closed": self.closed,
+               "fill": self.fill, "edge": self.edge, "points": len(self.points), "speed_factor": self.speed_factor,
+               "mean_geodesic_curvature_per_m": self.mean_geodesic_curvature_per_m,
+               "extension_m": [float(self.extension_m[0]), float(self.extension_m[1])]}
+        if self.flow is not None:
+            out["flow_min"] = float(np.min(self.flow))
+        return out
 
 
 def centred_levels(lo: float, hi: float, spacing: float) -> np.ndarray:
@@ -261,7 +285,8 @@ def area_speed_factors(surface: Surface, passes, spacing_m: float, max_factor: f
         ok = ~ends[j]
         share += np.bincount(owner[j[ok]], weights=np.asarray(outside_areas, dtype=np.float64).reshape(-1)[ok],
                              minlength=k)
-    L = np.array([p.length_m for p in passes], dtype=np.float64)
+    # the length inside the cell: extensions past free edges (Pass.extension_m) own no area
+    L = np.array([max(p.length_m - sum(p.extension_m), 0.0) for p in passes], dtype=np.float64)
     f = np.divide(L * spacing_m, share, out=np.full(k, np.inf), where=share > 0)
     return np.clip(f, 1.0, max(float(max_factor), 1.0))
 

@@ -12,9 +12,15 @@ Two planners (``PlanConfig.planner``):
     No segmentation: parallel plane slices across the whole surface
     (``raster.raster_passes``).
 
-Both then share the tool poses (``tool_poses``), the overshoot, turns, air
-moves and cell ordering (``linking``), and give a ``PlanResult`` of the same
-form.  Spacing and speed default to the spray model's
+The passes of either then go through the same chain of pass modifiers
+(``pass_modifiers``, options in the ``[path]`` table, ``path_config``):
+paint past the free edges of the body (``free_edges``) and set the pass
+speeds from their area shares, across the seams between cells
+(``area_speeds``), so the two planners stay comparable.  Both then share the tool poses
+(``tool_poses``), the overshoot, turns, air moves and cell ordering
+(``linking``), and give a ``PlanResult`` of the same form; the paint flow of
+each segment relative to the nominal flow (the flows of the passes along
+free edges) is the trajectory's ``flow_scale``.  Spacing and speed default to the spray model's
 ``paint.uniform_spacing`` (the spacing giving the most uniform film on a
 plane and the speed giving the target mean thickness) for the given
 ``SprayConfig`` (default ``SprayConfig()``) and target thickness (default
@@ -28,8 +34,7 @@ the outer pass of a cell whose width is no multiple of the spacing, a
 single pass along a strip narrower than a spacing) would lay more paint
 than their area needs, and where two cells meet both cells' outer passes
 do; with ``"area"`` (the hierarchical default) each pass moves faster by
-the ratio (``offset_passes.area_speed_factors``, at most ``max_speed_m_s``),
-so that a cell receives the paint of its area.  Spacing and the passes'
+the ratio (``pass_modifiers.area_speeds``, at most ``max_speed_m_s``), so that a cell receives the paint of its area.  Spacing and the passes'
 geometry are unchanged.  The raster baseline keeps one constant speed
 unless ``pass_speed = "area"`` is asked for.
 
@@ -41,9 +46,12 @@ Example
 >>> from autoseg_sim.planning.path_stage import single_cell_segmentation
 >>> s = Surface(*plane(1.0, 0.6, edge_length=0.05))
 >>> seg = single_cell_segmentation(s, height=s.vertices[:, 1])     # passes along x
->>> r = plan(s, seg, PlanConfig(spacing_m=0.2, speed_m_s=1.0))
+>>> r = plan(s, seg, PlanConfig(spacing_m=0.2, speed_m_s=1.0), path_config={"free_edges": False})
 >>> len(r.passes), r.segmentation.stage_names, bool(r.trajectory.speed_m_s.max() <= 1.0 + 1e-9)
 (3, ('topological', 'path'), True)
+>>> r = plan(s, seg, PlanConfig(spacing_m=0.15, speed_m_s=1.0))    # painted past the free edges
+>>> len(r.passes), sum(p.edge for p in r.passes), r.modifiers["free_edges"]["ends_extended"]
+(6, 2, 8)
 >>> PlanConfig(spacing_m=-1.0)
 Traceback (most recent call last):
 ...
@@ -150,6 +158,7 @@ class PlanResult:
     planner : "hierarchical" or "raster"
     start_curves : per path cell its start curve (hierarchical only)
     stats : totals (waypoints, duration, air moves, unclear air moves, shortened overshoots, ...)
+    modifiers : what each pass modifier did, by name (``pass_modifiers``)
     """
 
     trajectory: Trajectory
@@ -160,6 +169,7 @@ class PlanResult:
     planner: str
     start_curves: tuple[np.ndarray, ...] = ()
     stats: Mapping[str, Any] = field(default_factory=dict)
+    modifiers: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The content of ``plan.json``."""
@@ -169,16 +179,20 @@ class PlanResult:
             "cells": [dict(c) for c in self.cells],
             "passes": [p.to_dict() for p in self.passes],
             "totals": dict(self.stats),
+            "modifiers": dict(self.modifiers),
         }
 
 
 def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_um: float | None = None,
-                       ) -> dict[str, Any]:
-    """Spacing, speed and standoff with the spray model's defaults filled in (see module doc).
+                       path_config=None, tolerance_fraction: float | None = None) -> dict[str, Any]:
+    """Spacing, speed and standoff with the spray model's defaults filled in (see module doc), and the
+    ``[path]`` options with theirs (``path_config.resolve_path_options``).
 
     ``spray_config`` : ``SprayConfig`` (default ``SprayConfig()``): the standoff and, when the
     spacing or speed is not given, the spray model that sets them; ``target_thickness_um`` : the
-    film the speed lays (default ``FilmTarget()``'s, 40 um).
+    film the speed lays (default ``FilmTarget()``'s, 40 um); ``path_config`` : ``PathConfig`` or a
+    ``[path]`` table (default ``PathConfig()``); ``tolerance_fraction`` : the ``[paint]`` tolerance
+    the free-edge defaults aim within (default ``FilmTarget()``'s, 0.1).
     """
     from ..paint.film_target import FilmTarget
     from ..paint.spray_profiles import SprayConfig
@@ -220,6 +234,11 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "path_smoothing_m": float(config.path_smoothing_m),
         "source": source,
     }
+    from .path_config import PathConfig, resolve_path_options
+
+    pc = path_config if isinstance(path_config, PathConfig) else PathConfig.from_mapping(path_config)
+    tol = float(tolerance_fraction) if tolerance_fraction is not None else FilmTarget().tolerance_fraction
+    p.update(resolve_path_options(pc, sc, spacing_m=float(spacing), tolerance_fraction=tol))
     p.update(extra)
     return p
 
@@ -263,27 +282,6 @@ def _link(surface: Surface, passes: list[Pass], cell_ids: list[int], p: Mapping[
     return wp, painted_cells, cell_counts, stats
 
 
-def _area_speeds(passes: list[Pass], surface: Surface, labels: np.ndarray, p: Mapping[str, Any],
-                 body: Surface | None = None) -> list[Pass]:
-    """The passes with their ``speed_factor`` from ``area_speed_factors`` over their own cell and the
-    half-spacing strip beyond its free edges (``free_edge_strip``: openings, not cuts between cells)."""
-    from dataclasses import replace
-
-    from .offset_passes import area_speed_factors, free_edge_strip
-
-    max_factor = p["max_speed_m_s"] / p["speed_m_s"]
-    P_out, a_out, c_out = free_edge_strip(surface, labels, 0.5 * p["spacing_m"], body=body)
-    out = list(passes)
-    for c in sorted({q.cell for q in passes}):
-        ids = [i for i, q in enumerate(passes) if q.cell == c]
-        f = area_speed_factors(surface, [passes[i] for i in ids], p["spacing_m"], max_factor,
-                               faces=np.flatnonzero(labels == c), outside_points=P_out[c_out == c],
-                               outside_areas=a_out[c_out == c])
-        for i, fi in zip(ids, f.tolist()):
-            out[i] = replace(passes[i], speed_factor=float(fi))
-    return out
-
-
 def _painting_order(wp: Waypoints, passes: list[Pass]) -> tuple[np.ndarray, list[Pass]]:
     """Renumber passes in painting order and orient each as painted; returns the new pass-id array."""
     pid = wp.pass_.copy()
@@ -311,7 +309,8 @@ def _painting_order(wp: Waypoints, passes: list[Pass]) -> tuple[np.ndarray, list
 
 
 def plan(surface: Surface, segmentation: Segmentation | None = None, config: PlanConfig | Mapping | None = None, *,
-         spray_config=None, target_thickness_um: float | None = None) -> PlanResult:
+         path_config=None, spray_config=None, target_thickness_um: float | None = None,
+         tolerance_fraction: float | None = None) -> PlanResult:
     """Plan coverage passes and a timed trajectory for ``surface``.
 
     Parameters
@@ -321,8 +320,13 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         cells and ``height`` fields); None runs ``segment(surface)`` with default settings.  Not
         used by the raster planner.
     config : ``PlanConfig`` or a ``[plan]`` table
-    spray_config : ``paint.spray_profiles.SprayConfig``: the standoff, and the default spacing and speed
+    path_config : ``path_config.PathConfig`` or a ``[path]`` table: free edges and seams (default
+        ``PathConfig()``)
+    spray_config : ``paint.spray_profiles.SprayConfig``: the standoff, the default spacing and speed
+        and the free-edge defaults
     target_thickness_um : target dry film for the default speed (default ``FilmTarget()``'s, 40 um)
+    tolerance_fraction : the in-spec tolerance the free-edge defaults aim within (default
+        ``FilmTarget()``'s, 0.1)
 
     Raises
     ------
@@ -334,7 +338,11 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         config = PlanConfig.from_mapping(config)
     if not isinstance(surface, Surface):
         raise InputError("plan needs a Surface")
-    p = resolve_parameters(config, spray_config, target_thickness_um)
+    from ..paint.spray_profiles import SprayConfig
+    from .pass_modifiers import PassContext, apply_modifiers, modifier_chain
+
+    spray = spray_config if spray_config is not None else SprayConfig()
+    p = resolve_parameters(config, spray, target_thickness_um, path_config, tolerance_fraction)
     start_curves: tuple[np.ndarray, ...] = ()
     extra_stats: dict[str, Any] = {}
     if config.planner == "raster":
@@ -345,7 +353,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         cell_ids = sorted({ps.cell for ps in passes})
         seg_out = None
         p["raster_axis"] = rp.axis.tolist()
-        cover_surface, cover_labels = surface, surface.face_components
+        cover_surface, cover_labels, cover_parent = surface, surface.face_components, None
         cell_meta = {c: {"area_m2": float(surface.face_areas[surface.face_components == c].sum()), "parent": None}
                      for c in cell_ids}
     else:
@@ -368,18 +376,18 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         start_curves = dec.start_curves
         st = dec.stage
         cell_ids = [c.id for c in st.cells]
-        cover_surface, cover_labels = st.surface, st.face_labels
+        cover_surface, cover_labels, cover_parent = st.surface, st.face_labels, np.asarray(st.parent_face)
         cell_meta = {c.id: {"area_m2": c.area_m2, "parent": c.parent, **{k: c.info.get(k) for k in (
             "generation", "split_low_m", "split_high_m", "curvature_weight", "start_curve_length_m",
             "fill_passes", "limit_reached")}} for c in st.cells}
     if not passes:
         raise InputError("the planner found no passes on this surface")
-    if p["pass_speed"] == "area":
-        passes = _area_speeds(passes, cover_surface, cover_labels, p, body=surface)
+    ctx = PassContext(surface, cover_surface, cover_labels, p, spray, cover_parent_face=cover_parent)
+    passes = apply_modifiers(modifier_chain(p), passes, ctx)
     wp, painted_cells, cell_counts, stats = _link(surface, passes, cell_ids, p)
     time_s = times_for(wp.W, wp.seg_speed, wp.seg_exact)
     pass_id, painted = _painting_order(wp, passes)
-    traj = Trajectory(time_s, wp.W, wp.spray, wp.cell, pass_id)
+    traj = Trajectory(time_s, wp.W, wp.spray, wp.cell, pass_id, flow_scale=wp.flow_scale)
     summ = traj.summaries()
     cells_out = []
     # cells in painting order, then any cell that got no pass (too small for one) at the end
@@ -394,6 +402,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
             "cell": int(c),
             **{k: v for k, v in cell_meta.get(c, {}).items()},
             "passes": len(cp),
+            "edge_passes": int(sum(q.edge for q in cp)),
             "turns": int(cell_counts.get(c, {}).get("turns", 0)),
             "air_moves_in_cell": int(cell_counts.get(c, {}).get("air_moves_in_cell", 0)),
             "length_m": float(s["length_m"]),
@@ -402,9 +411,11 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
             "band_coverage": float(A[cov].sum() / max(A.sum(), 1e-300)),
             "max_abs_mean_geodesic_curvature_per_m": float(max(kap)) if kap else 0.0,
         })
-    stats = dict(stats, **extra_stats, cells=len(cells_out), passes=len(painted), waypoints=len(traj),
+    stats = dict(stats, **extra_stats, cells=len(cells_out), passes=len(painted),
+                 edge_passes=int(sum(q.edge for q in painted)), waypoints=len(traj),
                  duration_s=traj.duration_s, spray_time_s=traj.spray_time_s, sprayed_length_m=traj.sprayed_length_m,
                  path_length_m=traj.path_length_m,
                  pass_length_m=float(sum(q.length_m for q in painted)))
     return PlanResult(trajectory=traj, segmentation=seg_out, passes=tuple(painted), cells=tuple(cells_out),
-                      parameters=p, planner=config.planner, start_curves=tuple(start_curves), stats=stats)
+                      parameters=p, planner=config.planner, start_curves=tuple(start_curves), stats=stats,
+                      modifiers=ctx.report)

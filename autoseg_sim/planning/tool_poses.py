@@ -166,3 +166,24 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
     bad = np.linalg.norm(outN, axis=1) < 1e-9
     outN[bad] = N[bad]
     return outP, _unit(outN)
+
+
+def pass_tool_frames(points, normals, reference_tangents, closed: bool, standoff_m: float,
+                     smoothing_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bell poses along a pass, as the linking paints it: the pass smoothed along its arc length
+    (``smooth_pass``, ``smoothing_m``), then ``tool_frames`` at the standoff with the reference
+    tangents (central differences of the smoothed points when ``reference_tangents`` is None).
+
+    Returns ``(smoothed points (k, 3), smoothed unit normals (k, 3), world_from_tool (k, 4, 4))``; one pose
+    per pass point.
+
+    Example
+    -------
+    >>> P = np.c_[np.linspace(0.0, 1.0, 11), np.zeros(11), np.zeros(11)]
+    >>> S, N, W = pass_tool_frames(P, np.tile([0.0, 0, 1], (11, 1)), None, False, 0.2, 0.02)
+    >>> W.shape, bool(np.allclose(W[:, 2, 3], 0.2))
+    ((11, 4, 4), True)
+    """
+    P, N = smooth_pass(points, normals, smoothing_m, closed)
+    T = reference_tangents if reference_tangents is not None else np.gradient(P, axis=0)
+    return P, N, tool_frames(P, N, T, standoff_m)

@@ -4,7 +4,8 @@ import importlib
 
 import pytest
 
-MODULES = ["spray_profiles", "spray_model", "raycast", "deposition", "uniform_spacing", "paint_target", "score"]
+MODULES = ["spray_profiles", "spray_model", "raycast", "deposition", "uniform_spacing", "paint_target", "score",
+           "edge_film"]
 
 
 @pytest.mark.parametrize("name", MODULES)

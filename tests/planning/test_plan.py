@@ -10,13 +10,24 @@ from autoseg_sim.geometry.primitives import plane
 from autoseg_sim.geometry.surface import Surface
 from autoseg_sim.planning.linking import BELL_ACCELERATION_M_S2, ClearanceChecker
 from autoseg_sim.planning.path_stage import single_cell_segmentation
-from autoseg_sim.planning.plan import PlanConfig, plan, resolve_parameters
+from autoseg_sim.planning.plan import PlanConfig, resolve_parameters
+from autoseg_sim.planning.plan import plan as plan_with_modifiers
 from autoseg_sim.planning.tool_poses import smooth_pass
 from autoseg_sim.trajectory import Trajectory
 
 CAP_RADIUS = 0.5  # the cap fixture (tests/planning/conftest.py)
 
 SPEED = 0.8
+
+#: These tests check the planners' own pass layout, tool poses and linking: cells as islands, no pass
+#: painted past a free edge and per-cell area shares (the [path] modifiers are tested in
+#: tests/planning/pass_modifiers and below, where asked for).
+ISLAND = {"free_edges": False, "seams": False}
+
+
+def plan(*args, **kwargs):
+    kwargs.setdefault("path_config", ISLAND)
+    return plan_with_modifiers(*args, **kwargs)
 
 
 # ------------------------------------------------------------------ config

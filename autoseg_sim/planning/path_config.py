@@ -1,0 +1,72 @@
+"""The ``[path]`` table: what the passes do where their cell ends (free edges and seams).
+
+A planner lays passes inside cells; the pass modifiers (``pass_modifiers``)
+then decide what happens at the cell borders.  ``PathConfig`` holds their
+options; ``resolve_path_options`` fills the computed defaults from the spray
+model (``paint.edge_film``) for the resolved spacing and the ``[paint]``
+tolerance.
+
+Example
+-------
+>>> from autoseg_sim.paint.spray_profiles import SprayConfig
+>>> r = resolve_path_options(PathConfig(), SprayConfig(), spacing_m=0.0755, tolerance_fraction=0.1)
+>>> round(r["free_edge_cross_m"], 3), round(r["free_edge_along_m"], 3), r["seams"]
+(0.088, 0.027, True)
+>>> PathConfig(free_edge_cross_m=-0.1)
+Traceback (most recent call last):
+...
+autoseg_sim.errors.InputError: config [path] free_edge_cross_m = -0.1: out of range; allowed: a number in [0, 0.5] m
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..config import ConfigTable
+
+
+@dataclass(frozen=True)
+class PathConfig(ConfigTable):
+    """The ``[path]`` table (module doc).  Lengths in metres."""
+
+    section = "path"
+
+    free_edges: bool = field(default=True, metadata={
+        "doc": "paint past the free edges of the body (window openings, wheel arches, panel ends): passes "
+               "crossing an edge keep spraying past it, a pass is added beyond an edge a raster runs along "
+               "(pass_modifiers.free_edges)"})
+    free_edge_cross_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 0.5, "unit": "m",
+        "doc": "how far past a free edge, across it, a pass crossing it keeps spraying",
+        "computed": "the spray model's distance for the film at the edge to reach 1 - tolerance/2 of the "
+                    "target (paint.edge_film.crossing_distance_m: 8.8 cm for the default ring profile)"})
+    free_edge_along_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 0.5, "unit": "m",
+        "doc": "how far past a free edge the pass added beyond a raster running along it lies",
+        "computed": "the spray model's offset at which a raster continued past the edge leaves 1 - tolerance "
+                    "of the target at the edge itself, the worst point of the strip "
+                    "(paint.edge_film.along_offset_m: 2.7 cm for the default ring profile and spacing)"})
+    seams: bool = field(default=True, metadata={
+        "doc": "with [plan] pass_speed = area, the passes' area shares are taken across the seams between "
+               "cells, so two cells' outer passes share the strip between them by distance "
+               "(pass_modifiers.area_speeds); false: each cell as an island"})
+
+
+def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
+                         tolerance_fraction: float) -> dict[str, Any]:
+    """The ``[path]`` options with the computed defaults filled in (module doc)."""
+    from ..paint.edge_film import along_offset_m, crossing_distance_m
+
+    prof = spray_config.make_profile()
+    tol = float(tolerance_fraction)
+    cross = config.free_edge_cross_m
+    along = config.free_edge_along_m
+    source = {"free_edge_cross_m": "config", "free_edge_along_m": "config"}
+    if cross is None:
+        cross = crossing_distance_m(prof, 1.0 - 0.5 * tol)
+        source["free_edge_cross_m"] = "edge_film.crossing_distance_m"
+    if along is None:
+        along = along_offset_m(prof, spacing_m, 1.0 - tol)
+        source["free_edge_along_m"] = "edge_film.along_offset_m"
+    return {"free_edges": bool(config.free_edges), "free_edge_cross_m": float(cross),
+            "free_edge_along_m": float(along), "seams": bool(config.seams), "path_source": source}
