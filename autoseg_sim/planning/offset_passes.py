@@ -277,11 +277,7 @@ def area_speed_factors(surface: Surface, passes, spacing_m: float, max_factor: f
         # only beside a pass: a point nearest to an open pass's end lies beyond the end, outside
         # the band of length x spacing
         _, j = tree.query(np.asarray(outside_points, dtype=np.float64).reshape(-1, 3))
-        ends = np.zeros(len(owner), dtype=bool)
-        start = np.cumsum([0] + [len(p.points) for p in passes])
-        for i, p in enumerate(passes):
-            if not p.closed:
-                ends[[start[i], start[i + 1] - 1]] = True
+        ends = np.concatenate([beyond_cell_points(p) for p in passes])
         ok = ~ends[j]
         share += np.bincount(owner[j[ok]], weights=np.asarray(outside_areas, dtype=np.float64).reshape(-1)[ok],
                              minlength=k)
@@ -289,6 +285,28 @@ def area_speed_factors(surface: Surface, passes, spacing_m: float, max_factor: f
     L = np.array([max(p.length_m - sum(p.extension_m), 0.0) for p in passes], dtype=np.float64)
     f = np.divide(L * spacing_m, share, out=np.full(k, np.inf), where=share > 0)
     return np.clip(f, 1.0, max(float(max_factor), 1.0))
+
+
+def beyond_cell_points(p: Pass) -> np.ndarray:
+    """(k,) bool: the points of an open pass that lie on its extensions past its cell's border
+    (``Pass.extension_m``) or are its end points; all False for a closed pass.  A strip beyond a free
+    edge is only beside a pass where its nearest pass point is none of these.
+
+    >>> P = np.c_[np.linspace(-0.1, 1.0, 12), np.zeros(12), np.zeros(12)]
+    >>> q = Pass(P, np.tile([0.0, 0, 1], (12, 1)), 0.0, False, 1.1, 0.0, extension_m=(0.1, 0.0))
+    >>> np.flatnonzero(beyond_cell_points(q)).tolist()
+    [0, 1, 11]
+    """
+    k = len(p.points)
+    out = np.zeros(k, dtype=bool)
+    if p.closed or k == 0:
+        return out
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p.points, axis=0), axis=1))]
+    e0, e1 = p.extension_m
+    out |= s <= e0 + 1e-9
+    out |= s >= s[-1] - e1 - 1e-9
+    out[[0, k - 1]] = True
+    return out
 
 
 def free_boundary_edges(surface: Surface, body: Surface | None = None) -> np.ndarray:

@@ -27,7 +27,9 @@ so a pass along it keeps its paint for the film to reach the edge):
   own, so a panel and a flange behind it do not share.
 
 The length of a pass counts without its extensions past free edges
-(``Pass.extension_m``); passes added beyond free edges (``Pass.edge``) keep
+(``Pass.extension_m``), and the strip beyond a free edge only where it is
+beside a pass, not where its nearest pass point is on an extension
+(``offset_passes.beyond_cell_points``); passes added beyond free edges (``Pass.edge``) keep
 their speed and take no share.
 
 Example
@@ -58,7 +60,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..offset_passes import Pass, area_speed_factors, free_edge_strip
+from ..offset_passes import Pass, area_speed_factors, beyond_cell_points, free_edge_strip
 
 #: A face goes only to a pass whose normal there is within this cosine of its own (70 degrees).
 MIN_NORMAL_COSINE = 0.34
@@ -90,11 +92,7 @@ def joint_area_speed_factors(surface, labels: np.ndarray, passes: Sequence[Pass]
     share = np.bincount(owner[pick], weights=surface.face_areas[idx], minlength=k)
     if outside_points is not None and len(outside_points):
         _, jo = tree.query(np.asarray(outside_points, dtype=np.float64).reshape(-1, 3))
-        ends = np.zeros(len(owner), dtype=bool)
-        start = np.cumsum([0] + [len(p.points) for p in passes])
-        for i, p in enumerate(passes):
-            if not p.closed:
-                ends[[start[i], start[i + 1] - 1]] = True
+        ends = np.concatenate([beyond_cell_points(p) for p in passes])
         keep = ~ends[jo]
         share += np.bincount(owner[jo[keep]], weights=np.asarray(outside_areas, dtype=np.float64)[keep],
                              minlength=k)

@@ -28,8 +28,10 @@ cell layout:
   extension.  The copies are ``Pass.edge`` passes of the same cell.
 
 The record (``plan.json`` ``modifiers.free_edges``) gives the lengths added
-and ``overspray_m2``: the paint sprayed past the edges as the area it would
-cover at the target film (added spray length x flow x spacing).
+and ``added_paint_m2``: the paint the added spray lays, as the area it would
+cover at the target film (added spray length x flow x spacing).  Most of it
+lands past the edges (a flat plate: 70 %), the rest on the strip next to
+them; what is lost shows in the transfer efficiency.
 
 Beyond a free edge the points stay in the tangent plane; across an ``OPEN``
 border (to a cell nobody paints) or where another part of an export goes
@@ -146,7 +148,7 @@ class FreeEdgeExtension:
                 other_tree = cKDTree(np.concatenate(others)) if others else None
                 cell_passes += self._along(cell_passes, B, idx, tree, context, rec, other_tree)
             out.extend(cell_passes)
-        rec["overspray_m2"] = self.spacing_m * (rec["extension_m"] + rec["edge_pass_paint_m"])
+        rec["added_paint_m2"] = self.spacing_m * (rec["extension_m"] + rec["edge_pass_paint_m"])
         context.report[self.name] = dict(rec, cross_m=self.cross_m, along_m=self.along_m,
                                          free_edge_length_m=B.lengths()["free"],
                                          open_border_length_m=B.lengths()["open"])
