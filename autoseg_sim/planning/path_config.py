@@ -27,7 +27,8 @@ from ..config import ConfigTable
 
 @dataclass(frozen=True)
 class PathConfig(ConfigTable):
-    """The ``[path]`` table (module doc).  Lengths in metres."""
+    """The ``[path]`` table: what the passes do where their cell ends -- painted past the free edges of
+    the body, area shares taken across the seams between cells (``pass_modifiers``).  Lengths in metres."""
 
     section = "path"
 
