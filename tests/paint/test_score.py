@@ -14,7 +14,7 @@ from autoseg_sim.paint.score import (STAT_KEYS, ScoreConfig, boundary_band_faces
 
 TOP_KEYS = {"mean_um", "std_um", "cv", "min_um", "p05_um", "p95_um", "max_um", "in_spec_fraction",
             "coverage_fraction", "transfer_efficiency", "cycle_time_s", "path_length_m", "passes", "turns",
-            "cells", "target", "per_cell", "boundary_band"}
+            "cells", "target", "per_cell", "boundary_band", "bands"}
 
 
 def _hand_mesh():
@@ -189,3 +189,61 @@ def test_film_series_of_the_last_frame_is_the_score():
     r = score(s, frames[-1], target_thickness_um=40.0, tolerance_fraction=0.1, face_mask=mask)
     for k in STAT_KEYS:
         assert st[k][-1] == pytest.approx(r[k], rel=1e-12), k
+
+
+# ------------------------------------------------------------------ bands (issue 14)
+def test_bands_partition_the_target_with_analytic_areas():
+    from autoseg_sim.geometry.primitives import plane
+    from autoseg_sim.paint.score import BANDS, band_masks
+
+    s = Surface(*plane(1.2, 0.8, edge_length=0.01))
+    labels = (s.face_centroids[:, 0] > 0.6).astype(np.int64)            # a seam at x = 0.6
+    b = band_masks(s, None, labels)
+    assert set(b) == set(BANDS)
+    fine = ["free_edge_0_2cm", "free_edge_2_5cm", "free_edge_5_10cm", "free_edge_10_15cm", "seam_0_3cm",
+            "seam_3_15cm", "interior"]
+    for parts in (fine, ["free_edge", "seam", "rest"]):
+        count = np.sum([b[k] for k in parts], axis=0)
+        assert np.all(count == 1)                                        # each face in exactly one band
+    A = lambda k: float(s.face_areas[b[k]].sum())
+    # a rectangle's strip within d of its border has area 2 d (W + H) - 4 d^2
+    strip = lambda d: 2 * d * (1.2 + 0.8) - 4 * d * d
+    assert A("free_edge_0_2cm") == pytest.approx(strip(0.02), rel=0.03)
+    assert A("free_edge_2_5cm") == pytest.approx(strip(0.05) - strip(0.02), rel=0.03)
+    assert A("seam_0_3cm") == pytest.approx(0.06 * (0.8 - 0.3), rel=0.03)
+    assert A("interior") == pytest.approx(2 * (0.6 - 0.15 - 0.15) * (0.8 - 0.3), rel=0.03)
+
+
+def test_score_reports_bands_with_the_score_statistics():
+    from autoseg_sim.geometry.primitives import plane
+
+    s = Surface(*plane(1.0, 1.0, edge_length=0.02))
+    rng = np.random.default_rng(3)
+    t = 40.0 + rng.normal(0.0, 2.0, s.n_vertices)
+    labels = (s.face_centroids[:, 0] > 0.5).astype(np.int64)
+    r = score(s, t, target_thickness_um=40.0, cell_labels=labels)
+    b = r["bands"]
+    total = sum(b[k]["area_fraction"] for k in ("free_edge", "seam", "rest"))
+    assert total == pytest.approx(1.0)
+    # the statistics of a band are those of film_statistics over its faces
+    from autoseg_sim.paint.score import band_masks, face_values_um, film_statistics
+
+    m = band_masks(s, None, labels)["seam_0_3cm"]
+    st = film_statistics(face_values_um(s, t)[m], s.face_areas[m], 40.0, 0.1, 0.5)
+    assert b["seam_0_3cm"]["cv"] == pytest.approx(st["cv"]) and b["seam_0_3cm"]["mean_um"] == pytest.approx(st["mean_um"])
+    # without cell labels nothing is near a seam
+    assert score(s, t, target_thickness_um=40.0)["bands"]["seam_0_3cm"]["area_fraction"] == 0.0
+
+
+def test_distance_to_segments_matches_brute_force():
+    from autoseg_sim.paint.score import distance_to_segments
+
+    rng = np.random.default_rng(5)
+    segs = rng.uniform(-1, 1, (20, 2, 3))
+    P = rng.uniform(-1, 1, (200, 3))
+    d = distance_to_segments(P, segs, max_m=10.0, step_m=0.001)
+    a, b = segs[:, 0], segs[:, 1]
+    t = np.clip(np.einsum("pkj,kj->pk", P[:, None] - a, b - a) / np.einsum("kj,kj->k", b - a, b - a), 0, 1)
+    exact = np.linalg.norm(P[:, None] - (a + t[..., None] * (b - a)), axis=2).min(axis=1)
+    assert np.all(d >= exact - 1e-12) and np.all(d <= exact + 0.0005 + 1e-12)
+    assert np.all(np.isinf(distance_to_segments(P, segs, max_m=1e-3)[exact > 1.5e-3]))
