@@ -353,7 +353,8 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
         from .pictures import render_cells, render_segmentation, render_thickness
 
         render_thickness(job.surface, sim.deposition.thickness_um, rd.file("thickness.png"),
-                         target_thickness_um=target, title=f"{job.scene.name}: dry film ({planned.planner})")
+                         target_thickness_um=target, title=f"{job.scene.name}: dry film ({planned.planner})",
+                         tolerance_fraction=job.config.paint.tolerance_fraction, face_mask=pt.face_mask)
         rd.record("thickness.png", sim_fp)
         if planned.segmentation is not None:
             render_segmentation(planned.segmentation, rd.file("cells.png"), title=f"{job.scene.name}: cells")

@@ -102,8 +102,9 @@ def test_thickness_png_fixed_range_colour_bar_and_target(plane, tmp_path):
     out = tmp_path / "thickness.png"
     rng = render_thickness(plane, th, out, target_thickness_um=20.0, views=[TOP])
     assert rng == (0.0, 40.0)
-    img = read_rgb(out)
-    assert img.shape == (560, 1500, 3)
+    full = read_rgb(out)
+    assert full.shape == (1060, 1500, 3)                 # the film, then its deviation from the target
+    img = full[:530]
     import matplotlib
 
     cm = matplotlib.colormaps["viridis"]
@@ -119,9 +120,19 @@ def test_thickness_png_fixed_range_colour_bar_and_target(plane, tmp_path):
     red = np.all(np.abs(bar - [255, 0, 0]) <= 60, axis=-1) & (bar[..., 0] > 200)
     rows = np.flatnonzero(red.sum(axis=1) > 5)
     assert len(rows) > 0
-    # bar spans the axes of GridSpec top=0.88, bottom=0.04: 20 um of 0..40 is at 46 % of the height
-    frac_from_top = rows.mean() / img.shape[0]
-    assert abs(frac_from_top - (1 - (0.04 + 0.5 * 0.84))) < 0.03
+    # the first row of the GridSpec (top = 1 - 0.12 x 560 / 1060, bottom 0.04, hspace 0.12) holds the
+    # bar: 20 um of 0..40 is halfway up it
+    top = 1 - 0.12 * 560 / 1060
+    row_h = (top - 0.04) / (2 + 0.12)
+    frac_from_top = rows.mean() / full.shape[0]
+    assert abs(frac_from_top - (1 - (top - 0.5 * row_h))) < 0.03
+    # the deviation row: bare faces at -100 % (clipped to the darkest blue), 2x target at +100 % (darkest red)
+    from autoseg_sim.pictures import deviation_colormap
+
+    dev = deviation_colormap(0.1, 0.3)
+    lower = full[530:, : int(0.85 * full.shape[1])]
+    blue, red_faces = count_color(lower, dev(0.0)), count_color(lower, dev(1.0))
+    assert blue > 5000 and red_faces > 5000 and abs(blue - red_faces) / (blue + red_faces) < 0.1
 
 
 def test_thickness_png_default_has_three_views(tmp_path):
