@@ -353,7 +353,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         cell_ids = sorted({ps.cell for ps in passes})
         seg_out = None
         p["raster_axis"] = rp.axis.tolist()
-        cover_surface, cover_labels, cover_parent = surface, surface.face_components, None
+        cover_surface, cover_labels = surface, surface.face_components
         cell_meta = {c: {"area_m2": float(surface.face_areas[surface.face_components == c].sum()), "parent": None}
                      for c in cell_ids}
     else:
@@ -376,13 +376,13 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         start_curves = dec.start_curves
         st = dec.stage
         cell_ids = [c.id for c in st.cells]
-        cover_surface, cover_labels, cover_parent = st.surface, st.face_labels, np.asarray(st.parent_face)
+        cover_surface, cover_labels = st.surface, st.face_labels
         cell_meta = {c.id: {"area_m2": c.area_m2, "parent": c.parent, **{k: c.info.get(k) for k in (
             "generation", "split_low_m", "split_high_m", "curvature_weight", "start_curve_length_m",
             "fill_passes", "limit_reached")}} for c in st.cells}
     if not passes:
         raise InputError("the planner found no passes on this surface")
-    ctx = PassContext(surface, cover_surface, cover_labels, p, spray, cover_parent_face=cover_parent)
+    ctx = PassContext(surface, cover_surface, cover_labels, p, spray)
     passes = apply_modifiers(modifier_chain(p), passes, ctx)
     wp, painted_cells, cell_counts, stats = _link(surface, passes, cell_ids, p)
     time_s = times_for(wp.W, wp.seg_speed, wp.seg_exact)

@@ -45,7 +45,6 @@ class PassContext:
         faces (the path stage's cut surface, or the input with its components for the raster)
     parameters : the resolved ``[plan]`` parameters (``plan.resolve_parameters``)
     spray : the ``SprayConfig`` the plan is made for
-    cover_parent_face : (m_cover,) input face of each face of ``cover_surface`` (None: the same surface)
     report : each modifier's record, by modifier name (filled by the modifiers)
     """
 
@@ -54,16 +53,7 @@ class PassContext:
     cover_labels: np.ndarray
     parameters: Mapping[str, Any]
     spray: Any = None
-    cover_parent_face: np.ndarray | None = None
     report: dict[str, Any] = field(default_factory=dict)
-
-    def input_cell_labels(self) -> np.ndarray:
-        """(m,) a cell of every input face (the cell of one of the cover faces it holds; -1 for none)."""
-        if self.cover_parent_face is None:
-            return np.asarray(self.cover_labels, dtype=np.int64)
-        lab = -np.ones(self.surface.n_faces, np.int64)
-        lab[np.asarray(self.cover_parent_face)] = self.cover_labels
-        return lab
 
     def boundaries(self, passes: Sequence[Pass]):
         """The cell borders of the cells that have passes (``cell_boundaries``), computed once."""
