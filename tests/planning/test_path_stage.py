@@ -133,7 +133,8 @@ def test_piece_without_a_usable_split_is_planned_along_another_direction():
     seg = segment(sc.surface, SegmentConfig.from_tables(sc.stage_config))
     r = plan(sc.surface, seg, PlanConfig.from_mapping(sc.stage_config["plan"]))
     limit = r.parameters["geodesic_curvature_limit_per_m"]
-    long_passes = [p for p in r.passes if p.length_m >= r.parameters["min_pass_length_m"]]
+    # the level-set passes (not the passes added beyond free edges, which follow the edge)
+    long_passes = [p for p in r.passes if p.length_m >= r.parameters["min_pass_length_m"] and not p.edge]
     assert long_passes and max(abs(p.mean_geodesic_curvature_per_m) for p in long_passes) <= limit
     assert min(c["band_coverage"] for c in r.cells) >= 0.99
 
