@@ -34,7 +34,7 @@ import numpy as np
 from .errors import InputError
 from .job import Job, RunDir
 
-SEGMENT_TABLES = ("geometric", "topological")
+SEGMENT_TABLES = ("geometric", "topological", "spray")  # [spray]: the stages' computed thresholds
 PLAN_TABLES = ("geometric", "topological", "plan", "spray", "paint")
 DEFAULT_STAGES = ("geometric", "topological")
 
@@ -136,8 +136,8 @@ def segment_step(job: Job, rd: RunDir, stages: Sequence[str] | None = None, *, p
             from .segmentation.result import Segmentation
 
             return Segmentation(seg.surface, tuple(seg.stage(n) for n in stages), seg.parameters)
-    config = SegmentConfig({k: job.config.table(k) for k in SEGMENT_TABLES})
-    seg = segment(job.surface, config, stages=list(stages), progress=progress)
+    config = SegmentConfig({k: job.config.table(k) for k in ("geometric", "topological")})
+    seg = segment(job.surface, config, stages=list(stages), progress=progress, spray=job.config.spray)
     write_segmentation(job, rd, seg, fp)
     return seg
 

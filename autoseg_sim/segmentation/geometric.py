@@ -22,10 +22,11 @@ resolved from the config, and turns the vertex regions into face cells:
    merged by the watershed's own rule into the neighbour across its lowest
    boundary point (:func:`~autoseg_sim.segmentation.watershed.force_merge`),
    and steps 1-3 are repeated.
-4. **Small cells (optional).**  With ``min_cell_area_m2 > 0``, a cell smaller
-   than that is merged the same way (a cell smaller than the spray pattern
-   cannot be painted by passes of its own); a cell alone in its component
-   stays.
+4. **Small cells.**  A cell smaller than ``min_cell_area_m2`` (by default the
+   footprint of the spray pattern, ``pi R^2``) is merged the same way (a cell
+   smaller than the spray pattern cannot be painted by passes of its own); a
+   cell alone in its component stays, flagged ``small`` in its info with the
+   reason.  ``min_cell_area_m2 = 0`` keeps every cell.
 
 At the end every cell holds exactly one surviving minimum of the (smoothed)
 height field and every minimum lies in its own cell; this is checked, and a
@@ -72,6 +73,7 @@ from ..errors import InputError, StageError
 from .height_fields import HEIGHT_UNITS, HEIGHTS, TOLERANCE_MODES, absolute_tolerance, height_field, \
     height_range, smoothing_steps_for_length, surface_curvature
 from .result import Segmentation, StageResult
+from .spray_scales import spray_scales
 from .watershed import WatershedResult, force_merge, sorted_unique, watershed
 
 __all__ = ["GeometricConfig", "GeometricStage", "face_labels_from_vertices", "clean_up_cells"]
@@ -107,7 +109,11 @@ class GeometricConfig(ConfigTable):
         the tolerances, while any real crease or fillet (more than 0.1% of the
         area) still sets the scale.
     min_cell_area_m2 : cells smaller than this merge into the neighbour across
-        their lowest boundary point (0: off).
+        their lowest boundary point (0: off).  None (default): the footprint of the
+        spray pattern, ``pi R^2`` with ``R = [spray] pattern_radius_m`` (0.0707 m^2
+        for the default spray; ``spray_scales``): a smaller cell cannot be painted by
+        passes of its own.  The topological stage merges its cells smaller than
+        this too.
     """
 
     section = "geometric"
@@ -139,9 +145,10 @@ class GeometricConfig(ConfigTable):
     range_quantile: float = field(default=0.999, metadata={
         "gt": 0.0, "max": 1.0, "doc": "top of the height range of fraction tolerances: this area-weighted "
                                       "quantile of the smoothed height, so a few spikes cannot inflate it"})
-    min_cell_area_m2: float = field(default=0.0, metadata={
+    min_cell_area_m2: float | None = field(default=None, metadata={
         "min": 0.0, "max": 1e6, "unit": "m^2", "doc": "cells smaller than this merge into the neighbour across "
-                                                      "their lowest boundary point (0: off)"})
+                                                      "their lowest boundary point (0: off)",
+        "computed": "the spray footprint pi R^2 of the [spray] pattern radius R"})
 
 
 # ------------------------------------------------------------------ face rules
@@ -370,13 +377,23 @@ class GeometricStage:
     """Watershed on RMS curvature (or another height), faces labelled and cleaned as in the module docstring."""
 
     name = "geometric"
+    #: ``segment()`` hands the ``[spray]`` configuration to this stage (its defaults derive from it)
+    uses_spray = True
 
-    def __init__(self, config: GeometricConfig | None = None):
+    def __init__(self, config: GeometricConfig | None = None, *, spray=None):
         if config is None:
             config = GeometricConfig()
         if not isinstance(config, GeometricConfig):
             raise InputError(f"GeometricStage needs a GeometricConfig, got {type(config).__name__}")
         self.config = config
+        self.scales = spray_scales(spray)
+
+    @property
+    def min_cell_area_m2(self) -> tuple[float, str]:
+        """The smallest cell area in use (m^2) and where it comes from."""
+        if self.config.min_cell_area_m2 is not None:
+            return float(self.config.min_cell_area_m2), "config"
+        return self.scales.footprint_m2, f"the spray footprint pi R^2 of {self.scales.source}"
 
     def segment(self, surface, segmentation: Segmentation | None = None) -> StageResult:
         """Segment ``surface``; ``segmentation`` (the stages run so far) is not needed by this first stage.
@@ -406,6 +423,7 @@ class GeometricStage:
         tol_e = absolute_tolerance(h, cfg.expansion_tolerance, cfg.tolerance_mode, used, **rng_kw)
         tol_m = absolute_tolerance(h, cfg.merge_tolerance, cfg.tolerance_mode, used, **rng_kw)
 
+        min_area, min_area_source = self.min_cell_area_m2
         F2, orig = _split_graph(surface)
         n2 = len(orig)
         h2 = h[orig]
@@ -414,17 +432,22 @@ class GeometricStage:
         n_merging_regions = ws.n_regions
         try:
             labels, ws, rounds = cells_from_watershed(F2, surface.face_areas, surface.face_adjacency, A2, h2, ws,
-                                                      min_cell_area_m2=cfg.min_cell_area_m2)
+                                                      min_cell_area_m2=min_area)
         except RuntimeError as exc:
             raise StageError(self.name, str(exc)) from None
 
         present = sorted_unique(labels)  # region ids with faces, in order; from_labels relabels them 0..k-1
         depth = ws.depth[present]
+        cell_area = np.bincount(labels, weights=surface.face_areas)[present]
         cell_info = [
             {"minimum_vertex": int(orig[ws.minima[r]]), "minimum_height": float(ws.minimum_height[r]),
              "depth": float(d) if np.isfinite(d) else None, "height": cfg.height}
             for r, d in zip(present.tolist(), depth)
         ]
+        for info, a in zip(cell_info, cell_area.tolist()):
+            if a < min_area:  # merging stops only at cells with no neighbour
+                info["small"] = (f"area {a:.4f} m^2 < {min_area:.4f} m^2; a whole connected component of the "
+                                 f"surface: no neighbouring cell to join")
         params = to_mapping(cfg)
         params.update({
             "height_unit": HEIGHT_UNITS[cfg.height],
@@ -433,6 +456,9 @@ class GeometricStage:
             "height_max": float(h[used].max()) if used.any() else 0.0,
             "expansion_tolerance_abs": tol_e,
             "merge_tolerance_abs": tol_m,
+            "min_cell_area_m2_used": min_area,
+            "min_cell_area_m2_source": min_area_source,
+            "small_cells_without_neighbour": int(sum(1 for i in cell_info if "small" in i)),
             "watershed": ws.summary() | {"regions_before_forced_merges": n_merging_regions, "cell_rounds": rounds},
         })
         return StageResult.from_labels(

@@ -202,7 +202,7 @@ def _stage_list(stages) -> tuple[str, ...]:
 
 def segment(surface, config: SegmentConfig | Mapping[str, Any] | None = None, *,
             stages: Iterable[str] | str | None = None,
-            progress: Callable[[str, float], None] | None = None) -> Segmentation:
+            progress: Callable[[str, float], None] | None = None, spray=None) -> Segmentation:
     """Segment a surface by running the stages in order.
 
     Parameters
@@ -213,6 +213,9 @@ def segment(surface, config: SegmentConfig | Mapping[str, Any] | None = None, *,
         string); default: every available stage of ``DEFAULT_STAGES``
     progress : callable ``(stage_name, fraction)``, called with 0.0 before and
         1.0 after each stage (for a progress bar; the algorithms never print)
+    spray : the ``[spray]`` configuration (``paint.spray_profiles.SprayConfig``) that the stages'
+        computed defaults derive from (pattern footprint, pass spacing; ``spray_scales``); None:
+        the spray defaults.  Handed to every stage class with ``uses_spray = True``.
 
     Returns
     -------
@@ -239,8 +242,13 @@ def segment(surface, config: SegmentConfig | Mapping[str, Any] | None = None, *,
     for name in names:
         _, stage_cls = resolve_stage(name)
         cfg = config.stage_config(name)
-        stage_objs.append((name, cfg, stage_cls(cfg)))
+        stage = stage_cls(cfg, spray=spray) if getattr(stage_cls, "uses_spray", False) else stage_cls(cfg)
+        stage_objs.append((name, cfg, stage))
     params = {"stages": list(names), "config": {n: to_mapping(c) for n, c, _ in stage_objs}}
+    if any(getattr(st, "uses_spray", False) for _, _, st in stage_objs):
+        from .spray_scales import spray_scales
+
+        params["spray_scales"] = spray_scales(spray).to_dict()
     seg = Segmentation(surface, (), params)
     for name, _, stage in stage_objs:
         if progress is not None:

@@ -72,7 +72,7 @@ from ..geometry.surface import Surface
 from .critical_points import link_sign_changes
 from .morse_height import simplify_loop_values
 
-__all__ = ["ReebDecomposition", "CellChecks", "reeb_decomposition", "check_cells", "slab_pieces",
+__all__ = ["ReebDecomposition", "CellChecks", "reeb_decomposition", "relabelled", "check_cells", "slab_pieces",
            "merge_regular_pieces", "cluster_levels", "snap_to_levels"]
 
 
@@ -122,6 +122,8 @@ class ReebDecomposition:
     pieces : (m2,) int64 slab piece per face
     n_cells, n_pieces : counts
     checks : CellChecks of the final cells
+    exempt : (n2,) bool over ``cut.vertices``: vertices on regular nodes that were merged (not
+        counted as interior critical points by the checks), or None
     """
 
     cut: LevelCut
@@ -133,6 +135,7 @@ class ReebDecomposition:
     split_vertices: np.ndarray
     split_faces: np.ndarray
     split_parent: np.ndarray
+    exempt: np.ndarray | None = None
 
 
 def slab_pieces(surface: Surface, band: np.ndarray) -> tuple[int, np.ndarray]:
@@ -503,8 +506,21 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
     checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, merged_v)
     dec = ReebDecomposition(cut=cut, labels=labels, pieces=pieces.astype(np.int64), n_cells=int(n_cells),
                             n_pieces=int(n_pieces), checks=checks, split_vertices=V2, split_faces=F2,
-                            split_parent=vp)
+                            split_parent=vp, exempt=merged_v)
     return coarsened(V, F, dec, snap=snap) if coarsen else dec
+
+
+def relabelled(dec: ReebDecomposition, labels: np.ndarray, prune_height: float = 0.0) -> ReebDecomposition:
+    """``dec`` with other cells on the same cut (``labels (m2,)`` over ``dec.cut.faces``, ``0..k-1``),
+    e.g. after small cells were merged: split arrays and checks recomputed (``prune_height`` as
+    given to :func:`reeb_decomposition`)."""
+    labels = np.asarray(labels, dtype=np.int64)
+    cut = dec.cut
+    s = Surface(cut.vertices, cut.faces)
+    V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
+    checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, dec.exempt)
+    return replace(dec, labels=labels, n_cells=int(labels.max()) + 1 if len(labels) else 0, checks=checks,
+                   split_vertices=V2, split_faces=F2, split_parent=vp)
 
 
 def coarsened(V, F, dec: ReebDecomposition, *, snap: float = 1e-9) -> ReebDecomposition:

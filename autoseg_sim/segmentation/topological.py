@@ -98,7 +98,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -108,8 +108,11 @@ from ..geometry.surface import Surface
 from .critical_points import critical_points
 from .direction_field import frustrated_edge_fraction, orient_line_field, transport_line_field
 from .morse_height import GradientIntegrator, boundary_variation, face_gradients, hat_gradients
-from .reeb_decomposition import ReebDecomposition, coarsened, reeb_decomposition
+from .persistence import SimplifyReport, simplify_height
+from .reeb_decomposition import ReebDecomposition, coarsened, reeb_decomposition, relabelled
 from .result import Segmentation, StageResult
+from .small_cells import face_gaussian_integral, merge_small_cells
+from .spray_scales import spray_scales
 
 __all__ = ["TopologicalConfig", "TopologicalStage", "topological_segment", "level_direction_error_deg",
            "HEIGHT_FUNCTIONS"]
@@ -135,11 +138,23 @@ class TopologicalConfig(ConfigTable):
         * rms`` (default 0.1, as the curvature module's umbilic test)
     candidate_directions : directions tried for linear heights, over 180 degrees (default 180, at
         least 36)
-    prune_height_m, prune_edge_lengths : Reeb-graph branches that begin or end at a boundary
-        extremum and are lower than ``max(prune_height_m, prune_edge_lengths * mean edge length)``
-        are merged into the cell they join (defaults 0.01 m and 2 edge lengths): the staircase
-        boundary of a cell made of whole faces wiggles by up to an edge length and would otherwise
-        give a sliver cell per stair
+    prune_height_m, prune_edge_lengths : the *prune height* is ``max(prune_height_m,
+        prune_edge_lengths * mean edge length)``: critical-point pairs of the height function less
+        persistent than it are cancelled before the cell is cut (``persistence.simplify_height``:
+        mesh noise makes extrema and saddles that are no feature of the body), and Reeb-graph
+        branches that begin or end at a boundary extremum and are lower than it are merged into the
+        cell they join (the staircase boundary of a cell made of whole faces wiggles by up to an
+        edge length).  ``prune_height_m`` None (default): half the spray's pass spacing
+        (``spray_scales``; 0.038 m for the default spray), since a pair lower than that changes no
+        pass; ``prune_edge_lengths`` default 2
+    min_cell_width_m : a final cell whose mean width ``2 A / P`` is below this joins a neighbour in
+        its geometric cell (``small_cells.merge_small_cells``), as does one smaller than the
+        geometric stage's ``min_cell_area_m2`` (the spray footprint by default).  None (default):
+        the spray's pass spacing (0.0755 m for the default spray): a narrower cell gets at most one
+        pass of its own
+    merge_curvature_limit_per_m : the pass geodesic-curvature limit a small cell's choice of
+        neighbour respects (default 0.5 1/m, the ``[plan] geodesic_curvature_limit_per_m``
+        default; set both together)
     level_tolerance_m : critical values chained closer than twice this are cut as one level and
         the vertices within their span snapped onto it (default 0.0002 m): a boundary running along
         the level sets carries noise of the estimated directions that would otherwise put many
@@ -178,12 +193,22 @@ class TopologicalConfig(ConfigTable):
                                        "the RMS curvature"})
     candidate_directions: int = field(default=180, metadata={
         "min": 36, "max": 3600, "doc": "directions over 180 degrees tried for linear heights"})
-    prune_height_m: float = field(default=0.01, metadata={
+    prune_height_m: float | None = field(default=None, metadata={
         "min": 0.0, "max": 10.0, "unit": "m",
-        "doc": "Reeb-graph branches at a boundary extremum lower than max(this, prune_edge_lengths x mean edge "
-               "length) merge into the cell they join (a staircase boundary would give a sliver per stair)"})
+        "doc": "critical-point pairs of a cell's height less persistent than max(this, prune_edge_lengths x mean "
+               "edge length) are cancelled before the cut, and Reeb-graph branches at a boundary extremum lower "
+               "than it merge into the cell they join (a staircase boundary would give a sliver per stair)",
+        "computed": "half the pass spacing of the [spray] model"})
     prune_edge_lengths: float = field(default=2.0, metadata={
         "min": 0.0, "max": 100.0, "doc": "the same pruning height in mean edge lengths"})
+    min_cell_width_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 10.0, "unit": "m",
+        "doc": "a final cell of smaller mean width 2A/P joins a neighbour in its geometric cell (0: off)",
+        "computed": "the pass spacing of the [spray] model"})
+    merge_curvature_limit_per_m: float = field(default=0.5, metadata={
+        "gt": 0.0, "max": 1e6, "unit": "1/m",
+        "doc": "pass geodesic-curvature limit respected where possible when a small cell chooses the neighbour "
+               "it joins (as the [plan] geodesic_curvature_limit_per_m default)"})
     level_tolerance_m: float = field(default=0.0002, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "critical values closer than twice this are cut as one level (noise of the estimated "
@@ -275,19 +300,108 @@ class _WorkResult:
     candidate: _Candidate
     info: dict[str, Any]
     problems: dict[int, str] = field(default_factory=dict)  # unverified cell -> problem
+    absorbed: dict[int, int] = field(default_factory=dict)  # cell -> small cells merged into it
+    small: dict[int, str] = field(default_factory=dict)     # cell still small -> why it could not merge
+    simplified: SimplifyReport | None = None                # persistence simplification of the kept height
+    cells_before_merging: int = 0
+
+
+class _Totals:
+    """Counts over the work cells for the stage parameters (what was simplified and why)."""
+
+    def __init__(self):
+        self.cancelled = 0
+        self.max_persistence = 0.0
+        self.max_change = 0.0
+        self.work_cells_simplified = 0
+        self.not_converged = 0
+        self.before = 0
+        self.merged = 0
+        self.kept_small = 0
+        self.merged_unverified = 0
+
+    def add(self, res: _WorkResult) -> None:
+        r = res.simplified
+        if r is not None and (r.cancelled_minima or r.cancelled_maxima):
+            self.work_cells_simplified += 1
+            self.cancelled += r.cancelled_minima + r.cancelled_maxima
+            self.max_persistence = max(self.max_persistence, r.max_cancelled_persistence)
+            self.max_change = max(self.max_change, r.max_change)
+            self.not_converged += int(not r.converged)
+        self.before += res.cells_before_merging
+        self.merged += sum(res.absorbed.values())
+        self.kept_small += len(res.small)
+        self.merged_unverified += sum(1 for c in res.absorbed if c in res.problems)
+
+    def summary(self, params: Mapping[str, Any]) -> dict[str, Any]:
+        tau = params["prune_height_m_used"]
+        return {
+            "persistence_simplification": {
+                "threshold_m": tau,
+                "why": (f"critical-point pairs of the height functions less persistent than the prune height "
+                        f"(max({tau:.4f} m, prune_edge_lengths x mean edge length); {params['prune_height_m_source']}) "
+                        f"were cancelled before cutting: a pair that low changes no pass, and mesh noise makes "
+                        f"many"),
+                "cancelled_extrema": self.cancelled,
+                "work_cells_simplified": self.work_cells_simplified,
+                "max_cancelled_persistence_m": self.max_persistence,
+                "max_height_change_m": self.max_change,
+                "not_converged": self.not_converged,
+            },
+            "small_cell_merging": {
+                "min_cell_area_m2": params["min_cell_area_m2_used"],
+                "min_cell_width_m": params["min_cell_width_m_used"],
+                "curvature_limit_per_m": params["merge_curvature_limit_per_m"],
+                "why": ("a cell smaller than the spray footprint or narrower than a pass spacing cannot be "
+                        "painted by passes of its own: it joins the neighbour in its geometric cell whose "
+                        "union keeps the passes' estimated geodesic curvature within the limit, else the "
+                        "least curved union"),
+                "cells_before": self.before,
+                "merged": self.merged,
+                "still_small": self.kept_small,
+                "merged_cells_unverified": self.merged_unverified,
+            },
+        }
 
 
 class TopologicalStage:
     """Splits each geometric cell into monotone disks for a Morse height function (module docstring)."""
 
     name = "topological"
+    #: ``segment()`` hands the ``[spray]`` configuration to this stage (its defaults derive from it)
+    uses_spray = True
 
-    def __init__(self, config: TopologicalConfig | None = None):
+    def __init__(self, config: TopologicalConfig | None = None, *, spray=None):
         if config is None:
             config = TopologicalConfig()
         if not isinstance(config, TopologicalConfig):
             raise InputError(f"TopologicalStage needs a TopologicalConfig, got {type(config).__name__}")
         self.config = config
+        self.scales = spray_scales(spray)
+        self._min_area = None  # set per run from the geometric stage
+
+    def prune_height(self, s: Surface) -> float:
+        """The prune height on cell surface ``s`` (metres; see ``TopologicalConfig``)."""
+        return self._prune_height(s)
+
+    def resolved(self) -> dict[str, Any]:
+        """The thresholds in use and where they come from (for the stage parameters)."""
+        cfg = self.config
+        sc = self.scales
+        out = {"spray_scales": sc.to_dict()}
+        if cfg.prune_height_m is None:
+            out["prune_height_m_used"] = 0.5 * sc.spacing_m
+            out["prune_height_m_source"] = f"half the pass spacing of {sc.source}"
+        else:
+            out["prune_height_m_used"] = cfg.prune_height_m
+            out["prune_height_m_source"] = "config"
+        if cfg.min_cell_width_m is None:
+            out["min_cell_width_m_used"] = sc.spacing_m
+            out["min_cell_width_m_source"] = f"the pass spacing of {sc.source}"
+        else:
+            out["min_cell_width_m_used"] = cfg.min_cell_width_m
+            out["min_cell_width_m_source"] = "config"
+        return out
 
     # ------------------------------------------------------------------ public
     def segment(self, surface: Surface, segmentation: Segmentation | None = None, *, curvature=None) -> StageResult:
@@ -327,8 +441,14 @@ class TopologicalStage:
         self._curv = curvature
         self._base = base
         cfg = self.config
+        gp = prev.parameters
+        if gp.get("min_cell_area_m2_used") is not None:
+            self._min_area = (float(gp["min_cell_area_m2_used"]), "the geometric stage's min_cell_area_m2")
+        else:
+            self._min_area = (self.scales.footprint_m2, f"the spray footprint of {self.scales.source}")
 
         Vs, Fs, Hs, parent_face, parent_label, labels, infos = [], [], [], [], [], [], []
+        totals = _Totals()
         offset_v = 0
         next_label = 0
         n_geo = prev.n_cells
@@ -367,8 +487,13 @@ class TopologicalStage:
                                  "height_max_m": float(hmax[c]), "verified": c not in res.problems})
                     if c in res.problems:
                         info["problem"] = res.problems[c]
+                    if c in res.absorbed:
+                        info["absorbed_small_cells"] = res.absorbed[c]
+                    if c in res.small:
+                        info["small"] = res.small[c]
                     infos.append(info)
                 next_label += dec.n_cells
+                totals.add(res)
         V_all = np.concatenate(Vs)
         F_all = np.concatenate(Fs)
         out_surface = Surface(V_all, F_all, name=surface.name)
@@ -382,6 +507,9 @@ class TopologicalStage:
             "height_functions": {k: int(sum(1 for i in infos if i["height_function"] == k)) for k in HEIGHT_FUNCTIONS},
             "unverified_cells": int(sum(1 for i in infos if not i["verified"])),
         })
+        params.update(self.resolved())
+        params["min_cell_area_m2_used"], params["min_cell_area_m2_source"] = self._min_area
+        params.update(totals.summary(params))
         return StageResult.from_labels(
             self.name, out_surface, np.concatenate(labels), np.concatenate(parent_face),
             parent_labels=np.concatenate(parent_label), face_rms_curvature=face_rms, cell_info=infos,
@@ -468,27 +596,35 @@ class TopologicalStage:
         info["height_sum_h2_m"] = sums["h2"]
         failures = []
         best = None
+        tau = self._prune_height(s)
         for cand in candidates:
-            cp = critical_points(s, cand.h)
-            dec = reeb_decomposition(s.vertices, s.faces, cand.h, cp.levels, snap=cfg.snap,
-                                     prune_height=self._prune_height(s),
+            hs, simp = simplify_height(s.vertex_adjacency, cand.h, tau) if tau > 0 else (cand.h, None)
+            cp = critical_points(s, hs)
+            dec = reeb_decomposition(s.vertices, s.faces, hs, cp.levels, snap=cfg.snap, prune_height=tau,
                                      level_tolerance=self._level_tolerance(s))
             ok = dec.checks.ok
             if best is None or int((~ok).sum()) < int((~best[2].checks.ok).sum()):
-                best = (cand, cp, dec)
+                best = (cand, cp, dec, simp)
             if ok.all():
                 break
             failures.append(f"{cand.kind}: " + "; ".join(dec.checks.problems()[:3]))
-        cand, cp, dec = best
+        cand, cp, dec, simp = best
+        ok_before = dec.checks.ok.copy()
+        n_before = dec.n_cells
+        dec, absorbed, small, origin = self._merge_small(s, dec, tau)
         if cfg.coarsen_cuts:  # only the kept attempt: the others are thrown away
             dec = coarsened(s.vertices, s.faces, dec, snap=cfg.snap)
         problems: dict[int, str] = {}
         if not dec.checks.ok.all():
-            if cfg.require_verified:
+            bad = {int(c): msg.split(": ", 1)[1]
+                   for c, msg in zip(np.flatnonzero(~dec.checks.ok), dec.checks.problems())}
+            # a merged cell fails because of the merge when every cell it was made of passed alone
+            merge_made = {c for c in bad if c in absorbed and ok_before[origin[c]].all()}
+            if cfg.require_verified and len(merge_made) < len(bad):
                 raise StageError(self.name, "no height function gives monotone disk cells: " + " | ".join(failures),
                                  cell=g)
-            problems = {int(c): msg.split(": ", 1)[1]
-                        for c, msg in zip(np.flatnonzero(~dec.checks.ok), dec.checks.problems())}
+            problems = {c: (f"merged with {absorbed[c]} cell(s) too small or narrow to paint alone: " + p
+                            if c in absorbed else p) for c, p in bad.items()}
         info.update({
             "height_function": cand.kind,
             "reason": cand.reason if not problems else
@@ -501,11 +637,48 @@ class TopologicalStage:
         })
         if failures:
             info["failed_attempts"] = failures
-        return _WorkResult(dec, cand, info, problems)
+        if simp is not None and (simp.cancelled_minima or simp.cancelled_maxima):
+            info["persistence"] = {"cancelled_extrema": simp.cancelled_minima + simp.cancelled_maxima,
+                                   "max_cancelled_persistence_m": simp.max_cancelled_persistence,
+                                   "max_height_change_m": simp.max_change, "converged": simp.converged}
+        return _WorkResult(dec, cand, info, problems, absorbed, small, simp, n_before)
+
+    def _merge_small(self, s: Surface, dec: ReebDecomposition, tau: float):
+        """Small and narrow cells of one work cell joined to neighbours (``small_cells``).
+
+        Returns the decomposition (relabelled when anything merged), ``{new cell: number of small
+        cells it absorbed}``, ``{new cell: why it is still small}`` and ``origin`` (a list per new
+        cell of the cells it was made of, in the decomposition's old ids).
+        """
+        cfg = self.config
+        min_area = self._min_area[0]
+        min_width = self.resolved()["min_cell_width_m_used"]
+        ident = [np.array([c]) for c in range(dec.n_cells)]
+        if dec.n_cells <= 1 or (min_area <= 0 and min_width <= 0):
+            return dec, {}, {}, ident
+        cut = dec.cut
+        cs = Surface(cut.vertices, cut.faces)
+        Ks = face_gaussian_integral(s)
+        pf = cut.parent_face
+        Kf = Ks[pf] * cs.face_areas / np.maximum(s.face_areas[pf], 1e-300)
+        res = merge_small_cells(cut.vertices, cut.faces, cut.values, dec.labels, Kf, min_area_m2=min_area,
+                                min_width_m=min_width, curvature_limit_per_m=cfg.merge_curvature_limit_per_m)
+        small = {}
+        old_to_new = np.zeros(dec.n_cells, dtype=np.int64)
+        old_to_new[dec.labels] = res.labels
+        for k in res.kept_small:
+            small[int(old_to_new[k["cell"]])] = k["reason"]
+        if not res.merges:
+            return dec, {}, small, ident
+        n_new = int(res.labels.max()) + 1
+        origin = [np.flatnonzero(old_to_new == c) for c in range(n_new)]
+        absorbed = {c: int(len(o) - 1) for c, o in enumerate(origin) if len(o) > 1}
+        return relabelled(dec, res.labels, tau), absorbed, small, origin
 
     def _prune_height(self, s: Surface) -> float:
         cfg = self.config
-        return max(cfg.prune_height_m, cfg.prune_edge_lengths * s.mean_edge_length)
+        base = cfg.prune_height_m if cfg.prune_height_m is not None else 0.5 * self.scales.spacing_m
+        return max(base, cfg.prune_edge_lengths * s.mean_edge_length)
 
     def _level_tolerance(self, s: Surface) -> float:
         return self.config.level_tolerance_m
