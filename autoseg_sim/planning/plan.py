@@ -406,5 +406,8 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
                  duration_s=traj.duration_s, spray_time_s=traj.spray_time_s, sprayed_length_m=traj.sprayed_length_m,
                  path_length_m=traj.path_length_m,
                  pass_length_m=float(sum(q.length_m for q in painted)))
+    from .cycle_bound import cycle_bound
+
+    stats.update(cycle_bound(surface.area, p["spacing_m"], p["speed_m_s"], traj.duration_s))
     return PlanResult(trajectory=traj, segmentation=seg_out, passes=tuple(painted), cells=tuple(cells_out),
                       parameters=p, planner=config.planner, start_curves=tuple(start_curves), stats=stats)

@@ -53,7 +53,8 @@ class Scene:
     name, description : str
     surface : Surface (metres)
     panel_labels : (m,) read-only numpy str array, one ground-truth panel per face
-        of ``surface`` (generated scenes), or None (mesh scenes)
+        of ``surface`` (generated scenes; mesh scenes with a part label file,
+        ``geometry.face_labels``), or None
     stage_config : the scene's run tables ([paint], [plan], [spray], [robot], ...) as plain dicts,
         checked (``run_config.check_tables``); a generated scene's paint target is every face
         (``[paint_target] mode = "all"``) unless its file says otherwise
@@ -227,6 +228,11 @@ def _mesh_scene(path: Path, *, name: str, description: str, stage_config: dict,
         config = RepairConfig(target_edge_length_m=float(resolution))
     surface, report = load_surface_with_report(path, units=units.strip().lower(), config=config)
     rep = report.to_dict() if hasattr(report, "to_dict") else dict(report)
-    return Scene(name=name, description=description, surface=surface, panel_labels=None,
+    from ..geometry.face_labels import mesh_part_labels
+
+    parts = mesh_part_labels(path, report)  # an artist's part per face, when the mesh has a label file
+    if parts is not None:
+        parts.setflags(write=False)
+    return Scene(name=name, description=description, surface=surface, panel_labels=parts,
                  stage_config=stage_config, resolution_m=resolution, source=str(path), repair_report=rep,
                  scene_file=scene_file, units=units.strip().lower())

@@ -18,17 +18,21 @@ of every connected component are never paired (essential); holes are not
 extremum-saddle pairs and are untouched.
 
 :func:`simplify_height` removes every extremum of persistence below a
-threshold ``tau`` and no other one: the returned ``g`` has exactly the kept
+threshold ``tau`` (but above zero: a pair of zero persistence is a tie on a
+flat run, which the symbolic perturbation already resolves) and no other one: the returned ``g`` has exactly the kept
 minima as local minima and the kept maxima as local maxima (interior and
 boundary alike), agrees with ``h`` outside the flattened basins and differs
-from it by less than ``tau`` anywhere.  It follows Tierny and Pascucci,
+from it by less than ``tau`` (plus the spacing of raised values, below) anywhere.  It follows Tierny and Pascucci,
 "Generalized topological simplification of scalar fields on surfaces" (IEEE
 TVCG 18(12), 2012): a sweep up from the kept minima in order of height gives
 every other vertex a value just above the vertex it was reached from (so it
 has a lower neighbour and is no minimum), a sweep down from the kept maxima
 does the same for maxima, and the two alternate until neither changes
-anything.  Values raised by a sweep are spaced one float ulp apart in sweep
-order, so no tie is left for the index order to break.
+anything.  Values raised by a sweep are spaced ``STEP_FRACTION`` of the
+range apart in sweep order, so no tie is left for the index order to break
+and no level cut snaps a flattened vertex onto a kept extremum's level (the
+change can exceed the persistence by that spacing times the vertices of a
+flattened basin).
 
 Example
 -------
@@ -61,6 +65,9 @@ __all__ = ["PersistencePairs", "SimplifyReport", "persistence_pairs", "simplify_
 #: convergence in a few; a run that needs more is reported as not converged).
 MAX_SWEEPS = 20
 
+#: The spacing of the values a sweep gives, as a fraction of the range of the height.
+STEP_FRACTION = 1e-7
+
 
 @dataclass(frozen=True)
 class PersistencePairs:
@@ -87,7 +94,8 @@ class SimplifyReport:
     """What :func:`simplify_height` did (plain numbers, for ``segmentation.json``).
 
     threshold : pairs of persistence strictly below this were cancelled (unit of ``h``)
-    cancelled_minima, cancelled_maxima : how many extrema were removed
+    cancelled_minima, cancelled_maxima : how many extrema were removed (paired ones, and with a
+        boundary given, inside essential ones replaced by a boundary vertex)
     minima_kept, maxima_kept : local minima and maxima of the result
     max_cancelled_persistence : the largest persistence cancelled (0 when none)
     max_change : ``max |g - h|``
@@ -244,11 +252,11 @@ def local_extrema(indptr: np.ndarray, indices: np.ndarray, g: np.ndarray) -> tup
     return deg & ~has_lower, deg & ~has_higher
 
 
-def _sweep(indptr, indices, g: np.ndarray, seeds: np.ndarray, tie: int) -> np.ndarray:
-    """One upward sweep from ``seeds``: every vertex reached gets ``max(g, just above the last value
-    given)`` in the order ``(g, tie * index)``; a vertex reached from no seed keeps its value.
-    ``tie = +1`` for ``h`` (ties go to the higher index, as in ``critical_points``), ``-1`` for
-    ``-h`` (the same order reversed)."""
+def _sweep(indptr, indices, g: np.ndarray, seeds: np.ndarray, tie: int, step: float) -> np.ndarray:
+    """One upward sweep from ``seeds``: every vertex reached, in the order ``(g, tie * index)``,
+    keeps its value when that is above the last value given, else gets the last value plus
+    ``step``; a vertex reached from no seed keeps its value.  ``tie = +1`` for ``h`` (ties go to the
+    higher index, as in ``critical_points``), ``-1`` for ``-h`` (the same order reversed)."""
     out = g.copy()
     inq = np.zeros(len(g), dtype=bool)
     heap = [(float(g[s]), tie * int(s)) for s in seeds.tolist()]
@@ -263,7 +271,7 @@ def _sweep(indptr, indices, g: np.ndarray, seeds: np.ndarray, tie: int) -> np.nd
         if val > last_v or (val == last_v and key > last_k):
             nv = val
         else:
-            nv = float(np.nextafter(last_v, np.inf))
+            nv = max(last_v + step, float(np.nextafter(last_v, np.inf)))
         out[v] = nv
         last_v, last_k = nv, key
         for j in range(ip[v], ip[v + 1]):
@@ -274,7 +282,34 @@ def _sweep(indptr, indices, g: np.ndarray, seeds: np.ndarray, tie: int) -> np.nd
     return out
 
 
-def simplify_height(adjacency, height, threshold: float) -> tuple[np.ndarray, SimplifyReport]:
+def _boundary_essential(indptr, indices, h: np.ndarray, ess: np.ndarray, boundary: np.ndarray, tau: float,
+                        sign: int) -> tuple[np.ndarray, int]:
+    """Essential extrema (one per component; ``sign`` +1 minima, -1 maxima) that lie inside a
+    component with a boundary, less than ``tau`` beyond its lowest (highest) boundary vertex, replaced
+    by that boundary vertex; returns the extrema to keep and how many were replaced."""
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(h)
+    A = sp.csr_matrix((np.ones(len(indices)), indices, indptr), shape=(n, n))
+    _, comp = connected_components(A, directed=False)
+    out = ess.copy()
+    moved = 0
+    for i, v in enumerate(ess.tolist()):
+        if boundary[v]:
+            continue
+        on = np.flatnonzero(boundary & (comp == comp[v]))
+        if len(on) == 0:
+            continue
+        key = sign * h[on]
+        # the lowest boundary vertex in the (h, index) order for minima, the highest for maxima
+        b = int(on[np.lexsort((sign * on, key))[0]])
+        if sign * (h[b] - h[v]) < tau:
+            out[i] = b
+            moved += 1
+    return out, moved
+
+
+def simplify_height(adjacency, height, threshold: float, boundary=None) -> tuple[np.ndarray, SimplifyReport]:
     """``(g, report)``: ``height`` with every extremum of persistence below ``threshold`` removed.
 
     Parameters
@@ -282,6 +317,12 @@ def simplify_height(adjacency, height, threshold: float) -> tuple[np.ndarray, Si
     adjacency : (n, n) scipy sparse vertex adjacency (e.g. ``Surface.vertex_adjacency``)
     height : (n,) float64, e.g. metres
     threshold : float >= 0, same unit; 0 returns ``height`` unchanged
+    boundary : optional (n,) bool, the vertices on the boundary of the surface.  The lowest and the
+        highest point of a component are never paired; given the boundary, one that lies inside and
+        less than ``threshold`` below (above) the component's lowest (highest) boundary vertex is
+        cancelled too, that boundary vertex kept instead: noise that lifts an inside vertex a hair
+        above the boundary makes no extremum of the body (a monotone cell has its extrema on its
+        boundary)
 
     Returns
     -------
@@ -298,18 +339,30 @@ def simplify_height(adjacency, height, threshold: float) -> tuple[np.ndarray, Si
         raise InputError(f"persistence threshold must be >= 0 (got {threshold!r})")
     indptr, indices = _csr(adjacency, len(h))
     pairs = persistence_pairs(adjacency, h)
-    cut_min = pairs.min_persistence < tau
-    cut_max = pairs.max_persistence < tau
-    keep_min = np.sort(np.r_[pairs.essential_minima, pairs.minima[~cut_min]]).astype(np.int64)
-    keep_max = np.sort(np.r_[pairs.essential_maxima, pairs.maxima[~cut_max]]).astype(np.int64)
+    # pairs of zero persistence are ties (a flat run of equal values, split by the index order):
+    # the symbolic perturbation is already exact there, flattening would only move the values
+    cut_min = (pairs.min_persistence > 0) & (pairs.min_persistence < tau)
+    cut_max = (pairs.max_persistence > 0) & (pairs.max_persistence < tau)
+    ess_min, ess_max, moved_min, moved_max = pairs.essential_minima, pairs.essential_maxima, 0, 0
+    if boundary is not None and tau > 0:
+        b = np.asarray(boundary, dtype=bool)
+        if b.shape != h.shape:
+            raise InputError(f"boundary must be one bool per vertex ({len(h)}), got shape {b.shape}")
+        ess_min, moved_min = _boundary_essential(indptr, indices, h, ess_min, b, tau, 1)
+        ess_max, moved_max = _boundary_essential(indptr, indices, h, ess_max, b, tau, -1)
+    keep_min = np.unique(np.r_[ess_min, pairs.minima[~cut_min]]).astype(np.int64)
+    keep_max = np.unique(np.r_[ess_max, pairs.maxima[~cut_max]]).astype(np.int64)
     g = h.copy()
+    # raised values are spaced a little more than a level cut snaps (``isocut``: 1e-9 of the range),
+    # so a flattened vertex is never snapped onto the level of the extremum it was flattened against
+    step = STEP_FRACTION * float(np.ptp(h))
     sweeps = 0
     converged = True
-    if cut_min.any() or cut_max.any():
+    if cut_min.any() or cut_max.any() or moved_min or moved_max:
         converged = False
         for sweeps in range(1, MAX_SWEEPS + 1):
-            g = _sweep(indptr, indices, g, keep_min, 1)
-            g = -_sweep(indptr, indices, -g, keep_max, -1)
+            g = _sweep(indptr, indices, g, keep_min, 1, step)
+            g = -_sweep(indptr, indices, -g, keep_max, -1, step)
             is_min, is_max = local_extrema(indptr, indices, g)
             if int(is_min.sum()) == len(keep_min) and int(is_max.sum()) == len(keep_max):
                 converged = bool(is_min[keep_min].all() and is_max[keep_max].all())
@@ -318,7 +371,8 @@ def simplify_height(adjacency, height, threshold: float) -> tuple[np.ndarray, Si
     is_min, is_max = local_extrema(indptr, indices, g)
     cancelled = np.r_[pairs.min_persistence[cut_min], pairs.max_persistence[cut_max]]
     report = SimplifyReport(
-        threshold=tau, cancelled_minima=int(cut_min.sum()), cancelled_maxima=int(cut_max.sum()),
+        threshold=tau, cancelled_minima=int(cut_min.sum()) + moved_min,
+        cancelled_maxima=int(cut_max.sum()) + moved_max,
         minima_kept=int(is_min.sum()), maxima_kept=int(is_max.sum()),
         max_cancelled_persistence=float(cancelled.max()) if len(cancelled) else 0.0,
         max_change=float(np.abs(g - h).max()), changed_vertices=int(np.count_nonzero(g != h)),

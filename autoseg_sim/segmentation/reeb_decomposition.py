@@ -175,8 +175,9 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
        lowest first, one per node and target per round.
 
     Both are repeated until nothing changes.  Returns ``(n_cells, cell per piece, merged)`` with
-    ``merged (n,)`` bool: vertices on a node that was merged as regular (they end up inside a cell;
-    for every level other than the node's own they are regular points).
+    ``merged (n,)`` bool: vertices on a node that was merged as regular, or where a leaf was pruned
+    into its target (they end up inside a cell; for every level other than the node's own they are
+    regular points, and on a pruning node the level set has a stub lower than ``prune_height``).
     """
     cell = np.arange(n_pieces)
     e = surface.edges
@@ -224,6 +225,7 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
     np.maximum.at(pbmax, pieces, np.where(bnd, fvals, -np.inf).max(axis=1))
     ncomp = int(vcomp.max()) + 1
     merged_nodes = np.zeros(ncomp, dtype=bool)
+    pruned_nodes = np.zeros(ncomp, dtype=bool)
     for _ in range(4 * n_pieces + 10):
         ra = rec[active]
         tk = np.unique((ra[:, 0] * 2 + ra[:, 1]) * np.int64(n_pieces) + cell[ra[:, 2]])
@@ -291,12 +293,17 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
             used.add(d)
             chosen.append((x, d))
         chosen = np.asarray(chosen, dtype=np.int64)
+        # the nodes where a leaf meets its target: their vertices end up inside the merged cell, a
+        # level-set stub lower than the prune height (a noise saddle there is no event of the cell)
+        lo_c, hi_c = np.minimum(pe_c[:, 1], pe_c[:, 2]), np.maximum(pe_c[:, 1], pe_c[:, 2])
+        ck = np.minimum(chosen[:, 0], chosen[:, 1]) * np.int64(nc) + np.maximum(chosen[:, 0], chosen[:, 1])
+        pruned_nodes[pe_c[np.isin(lo_c * np.int64(nc) + hi_c, ck), 0]] = True
         leaf_cells = np.zeros(nc, dtype=bool)
         leaf_cells[chosen[:, 0]] = True
         active &= ~leaf_cells[cell[rec[:, 2]]]
         cell = _union(cell, chosen)
     nc = int(cell.max()) + 1
-    mv = merged_nodes[node]
+    mv = merged_nodes[node] | pruned_nodes[node]
     merged_v[le[mv].ravel()] = True
     return nc, cell, merged_v
 

@@ -20,16 +20,21 @@ outermost pass of a cell of extent ``H`` across the passes and area ``A``
 
     kappa = |integral of K| / 2 / (A / H) = |integral K| H / (2 A)     (1/m);
 
-the neighbours whose union keeps ``kappa`` within ``curvature_limit_per_m``
-come first, and of those the one sharing the longest boundary (the most
-compact union, whose passes continue across the shared edge); when none
-does, the one with the smallest ``kappa``.  A cell without a neighbour (a
-whole connected piece) stays, and is reported.
+the neighbours whose union passes the caller's ``accept`` test (the
+topological stage: a monotone disk for the cell's height) come first, then
+those whose union is a disk (Euler characteristic 1: the union of two disks
+along one boundary arc; along two arcs it is an annulus); of those, the
+ones the ones whose union keeps ``kappa`` within
+``curvature_limit_per_m``, and of those the one sharing the longest
+boundary (the most compact union, whose passes continue across the shared
+edge); when no union keeps the limit, the one with the smallest ``kappa``.
+A cell without a neighbour (a whole connected piece) stays, and is reported.
 
-The merge only relabels faces: whether a merged cell is still a monotone
-disk is for the caller to check (merging across an event of the Reeb graph
-makes it non-monotone, the union of two disks along a broken edge may not be
-a disk).
+A cell whose every union would not be a disk (it would close a ring around a
+hole) stays too, and is reported.  Otherwise the merge only relabels faces:
+a small cell joins a neighbour even when ``accept`` refuses every union, and
+the caller flags what its checks find (merging across an event of the Reeb
+graph may make the cell non-monotone).
 
 Example
 -------
@@ -50,6 +55,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -66,7 +72,8 @@ class SmallCellMerge:
     labels : (m,) int64 new cell per face, ``0..k-1`` numbered by their lowest face
     merges : one dict per merge, in order: ``cell`` and ``into`` (input labels; ``into`` is the
         cell as it stood, named by its input label), ``area_m2``, ``width_m``, ``reason``,
-        ``shared_boundary_m`` and ``merged_curvature_per_m`` (the ``kappa`` of the union)
+        ``shared_boundary_m``, ``merged_curvature_per_m`` (the ``kappa`` of the union) and ``disk``
+        (whether the union is a disk), ``accepted`` (whether ``accept`` passed it)
     kept_small : dicts ``{cell, area_m2, width_m, reason}`` for small cells that could not merge
     """
 
@@ -129,7 +136,8 @@ def _kappa(K: float, H: float, A: float) -> float:
 
 
 def merge_small_cells(V, F, h, labels, face_curvature, *, min_area_m2: float, min_width_m: float,
-                      curvature_limit_per_m: float = math.inf) -> SmallCellMerge:
+                      curvature_limit_per_m: float = math.inf,
+                      accept: Callable[[np.ndarray], bool] | None = None) -> SmallCellMerge:
     """Merge cells smaller than ``min_area_m2`` or narrower than ``min_width_m`` into neighbours
     (see the module docstring).
 
@@ -141,6 +149,8 @@ def merge_small_cells(V, F, h, labels, face_curvature, *, min_area_m2: float, mi
     face_curvature : (m,) integral of Gaussian curvature per face, radians
     min_area_m2, min_width_m : thresholds (0 disables each)
     curvature_limit_per_m : the pass geodesic-curvature limit the choice of neighbour respects
+    accept : optional test of a union, given the (f,) indices into ``F`` of its faces; unions it
+        accepts are preferred (see the module docstring)
 
     Returns
     -------
@@ -172,6 +182,17 @@ def merge_small_cells(V, F, h, labels, face_curvature, *, min_area_m2: float, mi
             return f"mean width {width(c):.4f} m < {min_width_m:.4f} m"
         return None
 
+    members = [list() for _ in range(k)]  # face index arrays of each cell (merged lists)
+    if k:
+        order = np.argsort(lab, kind="stable")
+        for c, faces in enumerate(np.split(order, np.cumsum(np.bincount(lab, minlength=k))[:-1])):
+            members[c] = [faces]
+    face_edges = S.face_edges
+
+    def euler(c: int, d: int) -> int:
+        f = np.concatenate(members[c] + members[d])
+        return int(len(np.unique(F[f]))) - int(len(np.unique(face_edges[f]))) + int(len(f))
+
     heap = [(area[c], c) for c in range(k) if why(c) is not None]
     heapq.heapify(heap)
     merges, kept = [], []
@@ -192,12 +213,19 @@ def merge_small_cells(V, F, h, labels, face_curvature, *, min_area_m2: float, mi
             H = max(hmax[c], hmax[d]) - min(hmin[c], hmin[d])
             kap = _kappa(K[c] + K[d], H, A)
             ok = kap <= curvature_limit_per_m
-            key = (0 if ok else 1, -L if ok else kap, -L, d)
+            disk = euler(c, d) == 1
+            good = disk and (accept is None or bool(accept(np.concatenate(members[c] + members[d]))))
+            key = (0 if good else 1 if disk else 2, 0 if ok else 1, -L if ok else kap, -L, d)
             if best is None or key < best[0]:
-                best = (key, d, L, kap)
-        _, d, L, kap = best
+                best = (key, d, L, kap, disk, good)
+        _, d, L, kap, disk, good = best
+        if not disk:  # every union would wrap around a hole (an annulus): no pass layout of one disk
+            kept.append({"cell": c, "area_m2": area[c], "width_m": width(c),
+                         "reason": reason + "; joined to any neighbour it would not be a disk"})
+            continue
         merges.append({"cell": c, "into": d, "area_m2": area[c], "width_m": width(c), "reason": reason,
-                       "shared_boundary_m": L, "merged_curvature_per_m": kap})
+                       "shared_boundary_m": L, "merged_curvature_per_m": kap, "disk": disk,
+                       "accepted": good})
         # d absorbs c
         parent[c] = d
         area[d] += area[c]
@@ -205,6 +233,8 @@ def merge_small_cells(V, F, h, labels, face_curvature, *, min_area_m2: float, mi
         hmin[d] = min(hmin[d], hmin[c])
         hmax[d] = max(hmax[d], hmax[c])
         K[d] += K[c]
+        members[d] = members[d] + members[c]
+        members[c] = []
         del shared[d][c]
         for e, Le in shared[c].items():
             if e == d:

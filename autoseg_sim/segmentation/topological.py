@@ -9,8 +9,10 @@ passes cover it without crossing a hole).
 Per geometric cell (each edge-connected component of it separately):
 
 1. **Kind of cell.**
-   ``planar`` when every face normal is within ``planar_max_normal_angle_deg``
-   of the area-weighted mean normal.  Otherwise the principal directions are
+   ``planar`` when the face normals of all but ``PLANAR_AREA_OUTLIERS`` (1%)
+   of the area are within ``planar_max_normal_angle_deg`` of the area-weighted
+   mean normal (so that a few faces tilted by mesh noise do not make a flat
+   panel curved, where noisy principal directions would cut it).  Otherwise the principal directions are
    taken from ``autoseg_sim.geometry.curvature`` (ordered by *absolute*
    curvature: ``dir_min`` is the direction of least bending, the ruling of an
    extruded surface whatever the normal's sign); a vertex's direction is
@@ -109,7 +111,7 @@ from .critical_points import critical_points
 from .direction_field import frustrated_edge_fraction, orient_line_field, transport_line_field
 from .morse_height import GradientIntegrator, boundary_variation, face_gradients, hat_gradients
 from .persistence import SimplifyReport, simplify_height
-from .reeb_decomposition import ReebDecomposition, coarsened, reeb_decomposition, relabelled
+from .reeb_decomposition import ReebDecomposition, check_cells, coarsened, reeb_decomposition, relabelled
 from .result import Segmentation, StageResult
 from .small_cells import face_gaussian_integral, merge_small_cells
 from .spray_scales import spray_scales
@@ -128,8 +130,8 @@ class TopologicalConfig(ConfigTable):
     height_function : "auto" (default: planar / single / the better of h1 and h2 as described in the
         module docstring), "h1" or "h2" (force that principal height on every curved cell), or
         "linear" (the single-orientation linear height on every cell)
-    planar_max_normal_angle_deg : a cell is planar when all face normals lie within this angle of
-        the mean normal (default 3 degrees)
+    planar_max_normal_angle_deg : a cell is planar when the face normals of 99% of its area lie
+        within this angle of the mean normal (default 3 degrees)
     single_min_umbilic_fraction : area fraction of undefined principal directions from which a
         curved cell gets the single orientation (default 0.5)
     single_min_total_curvature_sr : integral of |K| (steradians) from which a curved cell gets the
@@ -181,7 +183,8 @@ class TopologicalConfig(ConfigTable):
                "every curved cell; linear: the single-orientation linear height on every cell"})
     planar_max_normal_angle_deg: float = field(default=3.0, metadata={
         "gt": 0.0, "lt": 90.0, "unit": "deg",
-        "doc": "a cell is planar when all its face normals lie within this angle of the mean normal"})
+        "doc": "a cell is planar when the face normals of 99% of its area lie within this angle of the mean "
+               "normal (a few faces tilted by mesh noise do not count)"})
     single_min_umbilic_fraction: float = field(default=0.5, metadata={
         "min": 0.0, "max": 1.0, "doc": "area fraction of undefined principal directions from which a curved "
                                        "cell gets the single orientation"})
@@ -226,8 +229,13 @@ class TopologicalConfig(ConfigTable):
 # ---------------------------------------------------------------------------- helpers
 
 
+#: Area fraction whose face normals the planar test ignores (the most tilted faces): mesh noise.
+PLANAR_AREA_OUTLIERS = 0.01
+
+
 def _mean_normal(s: Surface) -> tuple[np.ndarray, float]:
-    """Area-weighted mean unit normal and the largest angle (degrees) of a face normal from it."""
+    """Area-weighted mean unit normal and the angle (degrees) from it within which the face normals
+    of all but ``PLANAR_AREA_OUTLIERS`` of the area lie."""
     w = s.face_normals * s.face_areas[:, None]
     m = w.sum(axis=0)
     nm = np.linalg.norm(m)
@@ -235,8 +243,13 @@ def _mean_normal(s: Surface) -> tuple[np.ndarray, float]:
         return np.array([0.0, 0.0, 1.0]), 180.0
     n0 = m / nm
     ok = s.face_areas > 0
-    cosang = np.clip(s.face_normals[ok] @ n0, -1.0, 1.0)
-    return n0, float(np.degrees(np.arccos(cosang.min()))) if ok.any() else 180.0
+    if not ok.any():
+        return n0, 180.0
+    ang = np.degrees(np.arccos(np.clip(s.face_normals[ok] @ n0, -1.0, 1.0)))
+    order = np.argsort(ang)
+    cum = np.cumsum(s.face_areas[ok][order])
+    i = int(np.searchsorted(cum, (1.0 - PLANAR_AREA_OUTLIERS) * cum[-1]))
+    return n0, float(ang[order[min(i, len(order) - 1)]])
 
 
 def _plane_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -531,7 +544,7 @@ class TopologicalStage:
         if force == "linear":
             kind, why = "single", "height_function = linear in the config"
         elif spread <= cfg.planar_max_normal_angle_deg and force == "auto":
-            kind, why = "planar", (f"planar: face normals within {spread:.2f} deg of the mean normal "
+            kind, why = "planar", (f"planar: face normals of 99% of the area within {spread:.2f} deg of the mean normal "
                                    f"(<= {cfg.planar_max_normal_angle_deg} deg)")
         sums: dict[str, float | None] = {"h1": None, "h2": None}
         if kind is None:
@@ -598,7 +611,8 @@ class TopologicalStage:
         best = None
         tau = self._prune_height(s)
         for cand in candidates:
-            hs, simp = simplify_height(s.vertex_adjacency, cand.h, tau) if tau > 0 else (cand.h, None)
+            hs, simp = simplify_height(s.vertex_adjacency, cand.h, tau, s.boundary_vertices) if tau > 0 \
+                else (cand.h, None)
             cp = critical_points(s, hs)
             dec = reeb_decomposition(s.vertices, s.faces, hs, cp.levels, snap=cfg.snap, prune_height=tau,
                                      level_tolerance=self._level_tolerance(s))
@@ -661,8 +675,13 @@ class TopologicalStage:
         Ks = face_gaussian_integral(s)
         pf = cut.parent_face
         Kf = Ks[pf] * cs.face_areas / np.maximum(s.face_areas[pf], 1e-300)
+        def accept(faces: np.ndarray) -> bool:  # the union is a monotone disk, as the decomposition checks it
+            return bool(check_cells(cut.vertices, cut.faces[faces], cut.values, np.zeros(len(faces), np.int64),
+                                    tau, dec.exempt).ok.all())
+
         res = merge_small_cells(cut.vertices, cut.faces, cut.values, dec.labels, Kf, min_area_m2=min_area,
-                                min_width_m=min_width, curvature_limit_per_m=cfg.merge_curvature_limit_per_m)
+                                min_width_m=min_width, curvature_limit_per_m=cfg.merge_curvature_limit_per_m,
+                                accept=accept)
         small = {}
         old_to_new = np.zeros(dec.n_cells, dtype=np.int64)
         old_to_new[dec.labels] = res.labels

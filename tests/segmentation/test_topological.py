@@ -45,9 +45,18 @@ def rect(x0, y0, x1, y1):
     return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
 
 
-def one_cell(s: Surface) -> Segmentation:
-    geo = StageResult.from_labels("geometric", s, np.zeros(s.n_faces, np.int64), np.arange(s.n_faces))
+def one_cell(s: Surface, min_cell_area_m2: float | None = None) -> Segmentation:
+    """``s`` as one geometric cell; ``min_cell_area_m2`` given: the geometric stage's resolved smallest
+    cell area, which the topological stage uses too (default: the spray footprint)."""
+    params = {} if min_cell_area_m2 is None else {"min_cell_area_m2_used": float(min_cell_area_m2)}
+    geo = StageResult.from_labels("geometric", s, np.zeros(s.n_faces, np.int64), np.arange(s.n_faces),
+                                  parameters=params)
     return Segmentation(s, (geo,))
+
+
+#: The decomposition alone: no small-cell merging, the pruning height of before the spray-derived
+#: defaults (0.01 m).  Morse-theory counts are properties of the cut, not of the spray.
+EXACT = TopologicalConfig(prune_height_m=0.01, min_cell_width_m=0.0)
 
 
 def labelled(s: Surface, labels) -> Segmentation:
@@ -56,9 +65,12 @@ def labelled(s: Surface, labels) -> Segmentation:
     return Segmentation(s, (geo,))
 
 
-def assert_topological_result(seg_in: Segmentation, st: StageResult, *, stub=0.0, samples=12, seed=0):
+def assert_topological_result(seg_in: Segmentation, st: StageResult, *, stub=0.0, samples=12, seed=0,
+                              merged_may_fail=False):
     """Cells are disks, monotone (level sets one curve; with ``stub > 0`` shorter extra pieces, i.e.
-    pruned boundary wiggles, are tolerated), vertex-disjoint, and partition the input surface."""
+    pruned boundary wiggles, are tolerated), vertex-disjoint, and partition the input surface.
+    ``merged_may_fail``: a cell flagged ``verified: false`` because small cells merged into it (the
+    reason says so) must still be a disk, but need not be monotone."""
     s_in = seg_in.surface
     S = st.surface
     # partition: total area, and per input face the pieces add up to it
@@ -85,6 +97,9 @@ def assert_topological_result(seg_in: Segmentation, st: StageResult, *, stub=0.0
         used = np.unique(Fc)
         lo, hi = h[used].min(), h[used].max()
         assert hi - lo == pytest.approx(c.info["height_m"], rel=1e-9, abs=1e-12)
+        if merged_may_fail and not c.info["verified"]:
+            assert c.info["problem"].startswith("merged with") and c.info["absorbed_small_cells"] >= 1, c
+            continue
         for t in rng.uniform(lo, hi, samples):
             curves = level_set_curves(S.vertices, Fc, h, t)
             if stub > 0:
@@ -161,13 +176,13 @@ def test_convex_polygon_with_k_convex_holes_gives_3k_plus_1_cells(seed):
     outer, holes = _random_polygon_with_holes(rng, k)
     assert len(holes) == k
     s = Surface(*polygon_mesh(outer, holes, max_area=8e-4))
-    seg = one_cell(s)
-    stage = TopologicalStage()
+    seg = one_cell(s, min_cell_area_m2=0.0)
+    stage = TopologicalStage(EXACT)
     st = stage.segment(s, seg)
     a = np.array(st.cells[0].info["level_direction"])[:2]
     ev_outer = outer @ a
     ev = np.sort(np.concatenate([[ev_outer.min(), ev_outer.max()]] + [[(h @ a).min(), (h @ a).max()] for h in holes]))
-    prune = max(stage.config.prune_height_m, stage.config.prune_edge_lengths * s.mean_edge_length)
+    prune = stage.prune_height(s)
     general = np.diff(ev).min() > 1e-3 and ev[1] - ev[0] > prune and ev[-1] - ev[-2] > prune
     if not general:
         pytest.skip("this random instance is not in general position for the chosen direction")
@@ -284,18 +299,23 @@ def test_scene_cuboid_corner_facets_are_one_cell_each(scene_fn):
     assert_topological_result(seg, st)
 
 
-def test_scene_focus_cells_are_monotone_disks_partitioning_the_surface(scene_fn):
+@pytest.mark.parametrize("spray_thresholds", [False, True])
+def test_scene_focus_cells_are_monotone_disks_partitioning_the_surface(scene_fn, spray_thresholds):
+    """Without the spray-derived thresholds every cell is a verified monotone disk; with them (the
+    defaults) too, except cells that absorbed small cells and say so (still disks)."""
     from autoseg_sim.segmentation.pipeline import segment
 
     sc = scene_fn("focus", resolution=0.05)
-    seg = segment(sc.surface, stages=["geometric"])
-    stage = TopologicalStage()
+    seg = segment(sc.surface, None if spray_thresholds else {"geometric": {"min_cell_area_m2": 0.0}},
+                  stages=["geometric"])
+    stage = TopologicalStage(None if spray_thresholds else EXACT)
     st = stage.segment(sc.surface, seg)
     assert st.n_cells >= seg.stage("geometric").n_cells
-    prune = max(stage.config.prune_height_m, stage.config.prune_edge_lengths * sc.surface.mean_edge_length)
+    prune = stage.prune_height(sc.surface)
     # cells whose boundary is a staircase (watershed cells are whole faces) keep stubs of level set in
     # pruned stairs, each shorter than a few prune heights
-    assert_topological_result(seg, st, stub=4 * prune, samples=6)
+    assert_topological_result(seg, st, stub=4 * prune, samples=6, merged_may_fail=spray_thresholds)
+    assert (st.parameters["unverified_cells"] > 0) <= spray_thresholds
     for c in st.cells:
         assert c.info["height_function"] in ("h1", "h2", "planar", "single")
         assert c.info["height_sum_m"] > 0
@@ -305,18 +325,20 @@ def test_coarsened_cuts_give_the_same_cells_with_fewer_faces_on_focus(scene_fn):
     from autoseg_sim.segmentation.pipeline import segment
 
     sc = scene_fn("focus", resolution=0.05)
-    seg = segment(sc.surface, stages=["geometric"])
-    full = TopologicalStage().segment(sc.surface, seg)
-    stage = TopologicalStage(TopologicalConfig(coarsen_cuts=True))
+    seg = segment(sc.surface, {"geometric": {"min_cell_area_m2": 0.0}}, stages=["geometric"])
+    full = TopologicalStage(EXACT).segment(sc.surface, seg)
+    stage = TopologicalStage(TopologicalConfig(coarsen_cuts=True, prune_height_m=0.01, min_cell_width_m=0.0))
     coarse = stage.segment(sc.surface, seg)
     assert coarse.n_cells == full.n_cells
-    assert coarse.surface.n_faces < 0.6 * full.surface.n_faces
+    # the persistence simplification has already removed the noise levels that coarsening used to
+    # save most of (focus at 0.05 m: 40 % fewer faces before it, 5 % now)
+    assert coarse.surface.n_faces < full.surface.n_faces
     a_full = np.bincount(full.face_labels, full.surface.face_areas)
     a_coarse = np.bincount(coarse.face_labels, coarse.surface.face_areas)
     assert np.allclose(a_coarse, a_full, rtol=1e-9)
     for cf, cc in zip(full.cells, coarse.cells):
         assert cf.info == cc.info  # same height function, heights, verification
-    prune = max(stage.config.prune_height_m, stage.config.prune_edge_lengths * sc.surface.mean_edge_length)
+    prune = stage.prune_height(sc.surface)
     assert_topological_result(seg, coarse, stub=4 * prune, samples=6)
     with pytest.raises(InputError, match="coarsen_cuts"):
         TopologicalConfig(coarsen_cuts="yes").validate()
