@@ -414,3 +414,31 @@ def test_cells_that_cannot_be_verified_are_kept_and_flagged():
     plane = Surface(*P.plane(1.0, 1.0, 0.25))
     ok = TopologicalStage().segment(plane, one_cell(plane))
     assert ok.parameters["unverified_cells"] == 0 and all(c.info["verified"] for c in ok.cells)
+
+
+# ----------------------------------------------------------------------------- noise is not topology
+
+
+def _cells_and_areas(s: Surface):
+    st = TopologicalStage().segment(s, one_cell(s))
+    return st, np.sort(np.bincount(st.face_labels, weights=st.surface.face_areas))
+
+
+@pytest.mark.parametrize("surface", ["plate_with_window", "sphere_cap"])
+def test_vertex_noise_of_a_fifth_of_a_millimetre_changes_no_cell(surface):
+    """Seeded vertex noise of 0.2 mm (isotropic, per coordinate): the same number of cells, each as
+    large within 2 %, all verified.  Without the spray-derived simplification the noisy plate picks
+    noisy principal directions, the noisy cap an inside maximum (found while building this)."""
+    from autoseg_sim.scenes.sphere_cap import sphere_cap
+
+    if surface == "plate_with_window":
+        V, F = polygon_mesh(rect(0, 0, 1.2, 0.8), [rect(0.45, 0.3, 0.75, 0.5)])
+    else:
+        V, F = sphere_cap(0.02)[:2]
+    clean, a_clean = _cells_and_areas(Surface(V, F))
+    rng = np.random.default_rng(7)
+    noisy, a_noisy = _cells_and_areas(Surface(V + rng.normal(0.0, 2e-4, V.shape), F))
+    assert noisy.n_cells == clean.n_cells >= 1
+    assert np.allclose(a_noisy, a_clean, rtol=0.02)
+    assert noisy.parameters["unverified_cells"] == clean.parameters["unverified_cells"] == 0
+    assert noisy.parameters["persistence_simplification"]["cancelled_extrema"] > 0
