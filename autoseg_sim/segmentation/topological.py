@@ -366,9 +366,10 @@ class _Totals:
                 "min_cell_width_m": params["min_cell_width_m_used"],
                 "curvature_limit_per_m": params["merge_curvature_limit_per_m"],
                 "why": ("a cell smaller than the spray footprint or narrower than a pass spacing cannot be "
-                        "painted by passes of its own: it joins the neighbour in its geometric cell whose "
-                        "union keeps the passes' estimated geodesic curvature within the limit, else the "
-                        "least curved union"),
+                        "painted by passes of its own: it joins a neighbour in its geometric cell, one whose "
+                        "union is a monotone disk first, then one keeping the passes' estimated geodesic "
+                        "curvature within the limit (else the least curved union); a cell whose every "
+                        "union would be a ring around a hole stays, flagged small"),
                 "cells_before": self.before,
                 "merged": self.merged,
                 "still_small": self.kept_small,
