@@ -669,8 +669,17 @@ class TopologicalStage:
         min_area = self._min_area[0]
         min_width = self.resolved()["min_cell_width_m_used"]
         ident = [np.array([c]) for c in range(dec.n_cells)]
-        if dec.n_cells <= 1 or (min_area <= 0 and min_width <= 0):
+        if min_area <= 0 and min_width <= 0:
             return dec, {}, {}, ident
+        if dec.n_cells <= 1:
+            a = float(s.area)
+            be = s.boundary_edges
+            perim = float(np.linalg.norm(s.vertices[be[:, 1]] - s.vertices[be[:, 0]], axis=1).sum()) if len(be) else 0.0
+            width = 2.0 * a / perim if perim > 0 else math.inf
+            why = (f"area {a:.4f} m^2 < {min_area:.4f} m^2" if a < min_area else
+                   f"mean width {width:.4f} m < {min_width:.4f} m" if width < min_width else None)
+            small = {0: why + "; the whole of its geometric cell: no neighbouring cell in it to join"} if why else {}
+            return dec, {}, small, ident
         cut = dec.cut
         cs = Surface(cut.vertices, cut.faces)
         Ks = face_gaussian_integral(s)
