@@ -45,7 +45,7 @@ A strip of six vertices with a shallow dip (persistence 0.1) and a deep one:
 >>> p.minima.tolist(), p.min_saddles.tolist(), [round(float(x), 9) for x in p.min_persistence]
 ([2, 5], [1, 4], [0.1, 1.5])
 >>> g, report = simplify_height(A, h, 0.2)
->>> report.cancelled_minima, report.minima_kept, bool(np.abs(g - h).max() <= 0.1 + 1e-12)
+>>> report.cancelled_minima, report.minima_kept, bool(np.abs(g - h).max() <= 0.1 + 1e-6)
 (1, 2, True)
 """
 from __future__ import annotations

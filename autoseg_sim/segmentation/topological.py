@@ -46,7 +46,14 @@ Per geometric cell (each edge-connected component of it separately):
    wiggles below the prune height ignored), known before cutting: h1 or h2,
    whichever is smaller (ties to h1), both sums recorded; the direction of a
    linear height the same way.
-4. **Decomposition.**  Critical points (interior by link sign changes,
+4. **Decomposition.**  First the height is simplified by topological
+   persistence (:func:`~autoseg_sim.segmentation.persistence.simplify_height`):
+   extremum-saddle pairs less persistent than the prune height (by default
+   half the spray's pass spacing, ``spray_scales``: a pair that low changes no
+   pass) are cancelled, as is an inside extremum less than that beyond the
+   boundary's, so mesh noise makes no critical point; what was cancelled is in
+   each cell's info (``persistence``) and the stage parameters
+   (``persistence_simplification``).  Then critical points (interior by link sign changes,
    boundary ones including hole boundaries: local extrema of ``h`` along each
    loop) give the critical levels; the cell is cut along those iso-lines
    (vertices inserted on the crossed edges) and the slab pieces between
@@ -61,7 +68,16 @@ Per geometric cell (each edge-connected component of it separately):
    and are lower than the prune height are merged into the cell they join (a
    watershed cell is made of whole faces, so its boundary is a staircase that
    wiggles by up to an edge length).
-5. **Verification.**  Every final cell is checked to be a disk (connected,
+5. **Small cells.**  A cell smaller than the geometric stage's
+   ``min_cell_area_m2`` (the spray footprint by default) or of mean width
+   ``2A/P`` below ``min_cell_width_m`` (one pass spacing by default) joins a
+   neighbour in its geometric cell (:mod:`~autoseg_sim.segmentation.small_cells`):
+   one whose union is a monotone disk first, then one keeping the estimated
+   pass curvature within ``merge_curvature_limit_per_m``; never into a ring
+   around a hole (the cell then stays, ``small`` in its info with the reason).
+   A merged cell that fails the checks below is flagged, its problem naming
+   the merge (stage parameters: ``small_cell_merging``).
+6. **Verification.**  Every final cell is checked to be a disk (connected,
    Euler characteristic 1, one boundary loop) and monotone: no interior
    critical vertex and ``h`` along the boundary with a single minimum and a
    single maximum once wiggles lower than the prune height are ignored.  So
