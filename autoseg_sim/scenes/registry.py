@@ -53,7 +53,8 @@ class Scene:
     name, description : str
     surface : Surface (metres)
     panel_labels : (m,) read-only numpy str array, one ground-truth panel per face
-        of ``surface`` (generated scenes), or None (mesh scenes)
+        of ``surface`` (generated scenes; mesh scenes with a part label file,
+        ``geometry.face_labels``), or None
     stage_config : the scene's run tables ([paint], [plan], [spray], [robot], ...) as plain dicts,
         checked (``run_config.check_tables``); a generated scene's paint target is every face
         (``[paint_target] mode = "all"``) unless its file says otherwise
@@ -240,9 +241,13 @@ def _mesh_scene(path: Path, *, name: str, description: str, stage_config: dict,
     tol = CAD_TOLERANCE_M if cad_tolerance_m is None else float(cad_tolerance_m)
     surface, report = load_surface_with_report(path, units=units.strip().lower(), config=config, cad_tolerance_m=tol)
     rep = report.to_dict() if hasattr(report, "to_dict") else dict(report)
-    parts = None
+    from ..geometry.face_labels import mesh_part_labels
+
     if SUPPORTED_FORMATS.get(Path(path).suffix.lower()) == "step":  # each CAD body is a part label
         parts = step_part_labels(path, report, tol)
+    else:
+        parts = mesh_part_labels(path, report)  # an artist's part per face, when the mesh has a label file
+    if parts is not None:
         parts.setflags(write=False)
     return Scene(name=name, description=description, surface=surface, panel_labels=parts,
                  stage_config=stage_config, resolution_m=resolution, source=str(path), repair_report=rep,

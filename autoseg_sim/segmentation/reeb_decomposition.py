@@ -72,7 +72,7 @@ from ..geometry.surface import Surface
 from .critical_points import link_sign_changes
 from .morse_height import simplify_loop_values
 
-__all__ = ["ReebDecomposition", "CellChecks", "reeb_decomposition", "check_cells", "slab_pieces",
+__all__ = ["ReebDecomposition", "CellChecks", "reeb_decomposition", "relabelled", "check_cells", "slab_pieces",
            "merge_regular_pieces", "cluster_levels", "snap_to_levels"]
 
 
@@ -122,6 +122,8 @@ class ReebDecomposition:
     pieces : (m2,) int64 slab piece per face
     n_cells, n_pieces : counts
     checks : CellChecks of the final cells
+    exempt : (n2,) bool over ``cut.vertices``: vertices on regular nodes that were merged (not
+        counted as interior critical points by the checks), or None
     """
 
     cut: LevelCut
@@ -133,6 +135,7 @@ class ReebDecomposition:
     split_vertices: np.ndarray
     split_faces: np.ndarray
     split_parent: np.ndarray
+    exempt: np.ndarray | None = None
 
 
 def slab_pieces(surface: Surface, band: np.ndarray) -> tuple[int, np.ndarray]:
@@ -172,8 +175,9 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
        lowest first, one per node and target per round.
 
     Both are repeated until nothing changes.  Returns ``(n_cells, cell per piece, merged)`` with
-    ``merged (n,)`` bool: vertices on a node that was merged as regular (they end up inside a cell;
-    for every level other than the node's own they are regular points).
+    ``merged (n,)`` bool: vertices on a node that was merged as regular, or where a leaf was pruned
+    into its target (they end up inside a cell; for every level other than the node's own they are
+    regular points, and on a pruning node the level set has a stub lower than ``prune_height``).
     """
     cell = np.arange(n_pieces)
     e = surface.edges
@@ -221,6 +225,7 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
     np.maximum.at(pbmax, pieces, np.where(bnd, fvals, -np.inf).max(axis=1))
     ncomp = int(vcomp.max()) + 1
     merged_nodes = np.zeros(ncomp, dtype=bool)
+    pruned_nodes = np.zeros(ncomp, dtype=bool)
     for _ in range(4 * n_pieces + 10):
         ra = rec[active]
         tk = np.unique((ra[:, 0] * 2 + ra[:, 1]) * np.int64(n_pieces) + cell[ra[:, 2]])
@@ -288,12 +293,17 @@ def merge_regular_pieces(surface: Surface, values: np.ndarray, on_level: np.ndar
             used.add(d)
             chosen.append((x, d))
         chosen = np.asarray(chosen, dtype=np.int64)
+        # the nodes where a leaf meets its target: their vertices end up inside the merged cell, a
+        # level-set stub lower than the prune height (a noise saddle there is no event of the cell)
+        lo_c, hi_c = np.minimum(pe_c[:, 1], pe_c[:, 2]), np.maximum(pe_c[:, 1], pe_c[:, 2])
+        ck = np.minimum(chosen[:, 0], chosen[:, 1]) * np.int64(nc) + np.maximum(chosen[:, 0], chosen[:, 1])
+        pruned_nodes[pe_c[np.isin(lo_c * np.int64(nc) + hi_c, ck), 0]] = True
         leaf_cells = np.zeros(nc, dtype=bool)
         leaf_cells[chosen[:, 0]] = True
         active &= ~leaf_cells[cell[rec[:, 2]]]
         cell = _union(cell, chosen)
     nc = int(cell.max()) + 1
-    mv = merged_nodes[node]
+    mv = merged_nodes[node] | pruned_nodes[node]
     merged_v[le[mv].ravel()] = True
     return nc, cell, merged_v
 
@@ -503,8 +513,21 @@ def reeb_decomposition(V, F, h, critical_levels, *, snap: float = 1e-9, prune_he
     checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, merged_v)
     dec = ReebDecomposition(cut=cut, labels=labels, pieces=pieces.astype(np.int64), n_cells=int(n_cells),
                             n_pieces=int(n_pieces), checks=checks, split_vertices=V2, split_faces=F2,
-                            split_parent=vp)
+                            split_parent=vp, exempt=merged_v)
     return coarsened(V, F, dec, snap=snap) if coarsen else dec
+
+
+def relabelled(dec: ReebDecomposition, labels: np.ndarray, prune_height: float = 0.0) -> ReebDecomposition:
+    """``dec`` with other cells on the same cut (``labels (m2,)`` over ``dec.cut.faces``, ``0..k-1``),
+    e.g. after small cells were merged: split arrays and checks recomputed (``prune_height`` as
+    given to :func:`reeb_decomposition`)."""
+    labels = np.asarray(labels, dtype=np.int64)
+    cut = dec.cut
+    s = Surface(cut.vertices, cut.faces)
+    V2, F2, vp = split_by_labels(cut.vertices, cut.faces, labels)
+    checks = _check_split(s, F2, vp, cut.values[vp], labels, prune_height, dec.exempt)
+    return replace(dec, labels=labels, n_cells=int(labels.max()) + 1 if len(labels) else 0, checks=checks,
+                   split_vertices=V2, split_faces=F2, split_parent=vp)
 
 
 def coarsened(V, F, dec: ReebDecomposition, *, snap: float = 1e-9) -> ReebDecomposition:

@@ -9,8 +9,10 @@ passes cover it without crossing a hole).
 Per geometric cell (each edge-connected component of it separately):
 
 1. **Kind of cell.**
-   ``planar`` when every face normal is within ``planar_max_normal_angle_deg``
-   of the area-weighted mean normal.  Otherwise the principal directions are
+   ``planar`` when the face normals of all but ``PLANAR_AREA_OUTLIERS`` (1%)
+   of the area are within ``planar_max_normal_angle_deg`` of the area-weighted
+   mean normal (so that a few faces tilted by mesh noise do not make a flat
+   panel curved, where noisy principal directions would cut it).  Otherwise the principal directions are
    taken from ``autoseg_sim.geometry.curvature`` (ordered by *absolute*
    curvature: ``dir_min`` is the direction of least bending, the ruling of an
    extruded surface whatever the normal's sign); a vertex's direction is
@@ -44,7 +46,14 @@ Per geometric cell (each edge-connected component of it separately):
    wiggles below the prune height ignored), known before cutting: h1 or h2,
    whichever is smaller (ties to h1), both sums recorded; the direction of a
    linear height the same way.
-4. **Decomposition.**  Critical points (interior by link sign changes,
+4. **Decomposition.**  First the height is simplified by topological
+   persistence (:func:`~autoseg_sim.segmentation.persistence.simplify_height`):
+   extremum-saddle pairs less persistent than the prune height (by default
+   half the spray's pass spacing, ``spray_scales``: a pair that low changes no
+   pass) are cancelled, as is an inside extremum less than that beyond the
+   boundary's, so mesh noise makes no critical point; what was cancelled is in
+   each cell's info (``persistence``) and the stage parameters
+   (``persistence_simplification``).  Then critical points (interior by link sign changes,
    boundary ones including hole boundaries: local extrema of ``h`` along each
    loop) give the critical levels; the cell is cut along those iso-lines
    (vertices inserted on the crossed edges) and the slab pieces between
@@ -59,7 +68,16 @@ Per geometric cell (each edge-connected component of it separately):
    and are lower than the prune height are merged into the cell they join (a
    watershed cell is made of whole faces, so its boundary is a staircase that
    wiggles by up to an edge length).
-5. **Verification.**  Every final cell is checked to be a disk (connected,
+5. **Small cells.**  A cell smaller than the geometric stage's
+   ``min_cell_area_m2`` (the spray footprint by default) or of mean width
+   ``2A/P`` below ``min_cell_width_m`` (one pass spacing by default) joins a
+   neighbour in its geometric cell (:mod:`~autoseg_sim.segmentation.small_cells`):
+   one whose union is a monotone disk first, then one keeping the estimated
+   pass curvature within ``merge_curvature_limit_per_m``; never into a ring
+   around a hole (the cell then stays, ``small`` in its info with the reason).
+   A merged cell that fails the checks below is flagged, its problem naming
+   the merge (stage parameters: ``small_cell_merging``).
+6. **Verification.**  Every final cell is checked to be a disk (connected,
    Euler characteristic 1, one boundary loop) and monotone: no interior
    critical vertex and ``h`` along the boundary with a single minimum and a
    single maximum once wiggles lower than the prune height are ignored.  So
@@ -98,7 +116,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -108,8 +126,11 @@ from ..geometry.surface import Surface
 from .critical_points import critical_points
 from .direction_field import frustrated_edge_fraction, orient_line_field, transport_line_field
 from .morse_height import GradientIntegrator, boundary_variation, face_gradients, hat_gradients
-from .reeb_decomposition import ReebDecomposition, coarsened, reeb_decomposition
+from .persistence import SimplifyReport, simplify_height
+from .reeb_decomposition import ReebDecomposition, check_cells, coarsened, reeb_decomposition, relabelled
 from .result import Segmentation, StageResult
+from .small_cells import face_gaussian_integral, merge_small_cells
+from .spray_scales import spray_scales
 
 __all__ = ["TopologicalConfig", "TopologicalStage", "topological_segment", "level_direction_error_deg",
            "HEIGHT_FUNCTIONS"]
@@ -125,8 +146,8 @@ class TopologicalConfig(ConfigTable):
     height_function : "auto" (default: planar / single / the better of h1 and h2 as described in the
         module docstring), "h1" or "h2" (force that principal height on every curved cell), or
         "linear" (the single-orientation linear height on every cell)
-    planar_max_normal_angle_deg : a cell is planar when all face normals lie within this angle of
-        the mean normal (default 3 degrees)
+    planar_max_normal_angle_deg : a cell is planar when the face normals of 99% of its area lie
+        within this angle of the mean normal (default 3 degrees)
     single_min_umbilic_fraction : area fraction of undefined principal directions from which a
         curved cell gets the single orientation (default 0.5)
     single_min_total_curvature_sr : integral of |K| (steradians) from which a curved cell gets the
@@ -135,11 +156,23 @@ class TopologicalConfig(ConfigTable):
         * rms`` (default 0.1, as the curvature module's umbilic test)
     candidate_directions : directions tried for linear heights, over 180 degrees (default 180, at
         least 36)
-    prune_height_m, prune_edge_lengths : Reeb-graph branches that begin or end at a boundary
-        extremum and are lower than ``max(prune_height_m, prune_edge_lengths * mean edge length)``
-        are merged into the cell they join (defaults 0.01 m and 2 edge lengths): the staircase
-        boundary of a cell made of whole faces wiggles by up to an edge length and would otherwise
-        give a sliver cell per stair
+    prune_height_m, prune_edge_lengths : the *prune height* is ``max(prune_height_m,
+        prune_edge_lengths * mean edge length)``: critical-point pairs of the height function less
+        persistent than it are cancelled before the cell is cut (``persistence.simplify_height``:
+        mesh noise makes extrema and saddles that are no feature of the body), and Reeb-graph
+        branches that begin or end at a boundary extremum and are lower than it are merged into the
+        cell they join (the staircase boundary of a cell made of whole faces wiggles by up to an
+        edge length).  ``prune_height_m`` None (default): half the spray's pass spacing
+        (``spray_scales``; 0.038 m for the default spray), since a pair lower than that changes no
+        pass; ``prune_edge_lengths`` default 2
+    min_cell_width_m : a final cell whose mean width ``2 A / P`` is below this joins a neighbour in
+        its geometric cell (``small_cells.merge_small_cells``), as does one smaller than the
+        geometric stage's ``min_cell_area_m2`` (the spray footprint by default).  None (default):
+        the spray's pass spacing (0.0755 m for the default spray): a narrower cell gets at most one
+        pass of its own
+    merge_curvature_limit_per_m : the pass geodesic-curvature limit a small cell's choice of
+        neighbour respects (default 0.5 1/m, the ``[plan] geodesic_curvature_limit_per_m``
+        default; set both together)
     level_tolerance_m : critical values chained closer than twice this are cut as one level and
         the vertices within their span snapped onto it (default 0.0002 m): a boundary running along
         the level sets carries noise of the estimated directions that would otherwise put many
@@ -166,7 +199,8 @@ class TopologicalConfig(ConfigTable):
                "every curved cell; linear: the single-orientation linear height on every cell"})
     planar_max_normal_angle_deg: float = field(default=3.0, metadata={
         "gt": 0.0, "lt": 90.0, "unit": "deg",
-        "doc": "a cell is planar when all its face normals lie within this angle of the mean normal"})
+        "doc": "a cell is planar when the face normals of 99% of its area lie within this angle of the mean "
+               "normal (a few faces tilted by mesh noise do not count)"})
     single_min_umbilic_fraction: float = field(default=0.5, metadata={
         "min": 0.0, "max": 1.0, "doc": "area fraction of undefined principal directions from which a curved "
                                        "cell gets the single orientation"})
@@ -178,12 +212,22 @@ class TopologicalConfig(ConfigTable):
                                        "the RMS curvature"})
     candidate_directions: int = field(default=180, metadata={
         "min": 36, "max": 3600, "doc": "directions over 180 degrees tried for linear heights"})
-    prune_height_m: float = field(default=0.01, metadata={
+    prune_height_m: float | None = field(default=None, metadata={
         "min": 0.0, "max": 10.0, "unit": "m",
-        "doc": "Reeb-graph branches at a boundary extremum lower than max(this, prune_edge_lengths x mean edge "
-               "length) merge into the cell they join (a staircase boundary would give a sliver per stair)"})
+        "doc": "critical-point pairs of a cell's height less persistent than max(this, prune_edge_lengths x mean "
+               "edge length) are cancelled before the cut, and Reeb-graph branches at a boundary extremum lower "
+               "than it merge into the cell they join (a staircase boundary would give a sliver per stair)",
+        "computed": "half the pass spacing of the [spray] model"})
     prune_edge_lengths: float = field(default=2.0, metadata={
         "min": 0.0, "max": 100.0, "doc": "the same pruning height in mean edge lengths"})
+    min_cell_width_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 10.0, "unit": "m",
+        "doc": "a final cell of smaller mean width 2A/P joins a neighbour in its geometric cell (0: off)",
+        "computed": "the pass spacing of the [spray] model"})
+    merge_curvature_limit_per_m: float = field(default=0.5, metadata={
+        "gt": 0.0, "max": 1e6, "unit": "1/m",
+        "doc": "pass geodesic-curvature limit respected where possible when a small cell chooses the neighbour "
+               "it joins (as the [plan] geodesic_curvature_limit_per_m default)"})
     level_tolerance_m: float = field(default=0.0002, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "critical values closer than twice this are cut as one level (noise of the estimated "
@@ -201,8 +245,13 @@ class TopologicalConfig(ConfigTable):
 # ---------------------------------------------------------------------------- helpers
 
 
+#: Area fraction whose face normals the planar test ignores (the most tilted faces): mesh noise.
+PLANAR_AREA_OUTLIERS = 0.01
+
+
 def _mean_normal(s: Surface) -> tuple[np.ndarray, float]:
-    """Area-weighted mean unit normal and the largest angle (degrees) of a face normal from it."""
+    """Area-weighted mean unit normal and the angle (degrees) from it within which the face normals
+    of all but ``PLANAR_AREA_OUTLIERS`` of the area lie."""
     w = s.face_normals * s.face_areas[:, None]
     m = w.sum(axis=0)
     nm = np.linalg.norm(m)
@@ -210,8 +259,13 @@ def _mean_normal(s: Surface) -> tuple[np.ndarray, float]:
         return np.array([0.0, 0.0, 1.0]), 180.0
     n0 = m / nm
     ok = s.face_areas > 0
-    cosang = np.clip(s.face_normals[ok] @ n0, -1.0, 1.0)
-    return n0, float(np.degrees(np.arccos(cosang.min()))) if ok.any() else 180.0
+    if not ok.any():
+        return n0, 180.0
+    ang = np.degrees(np.arccos(np.clip(s.face_normals[ok] @ n0, -1.0, 1.0)))
+    order = np.argsort(ang)
+    cum = np.cumsum(s.face_areas[ok][order])
+    i = int(np.searchsorted(cum, (1.0 - PLANAR_AREA_OUTLIERS) * cum[-1]))
+    return n0, float(ang[order[min(i, len(order) - 1)]])
 
 
 def _plane_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -275,19 +329,109 @@ class _WorkResult:
     candidate: _Candidate
     info: dict[str, Any]
     problems: dict[int, str] = field(default_factory=dict)  # unverified cell -> problem
+    absorbed: dict[int, int] = field(default_factory=dict)  # cell -> small cells merged into it
+    small: dict[int, str] = field(default_factory=dict)     # cell still small -> why it could not merge
+    simplified: SimplifyReport | None = None                # persistence simplification of the kept height
+    cells_before_merging: int = 0
+
+
+class _Totals:
+    """Counts over the work cells for the stage parameters (what was simplified and why)."""
+
+    def __init__(self):
+        self.cancelled = 0
+        self.max_persistence = 0.0
+        self.max_change = 0.0
+        self.work_cells_simplified = 0
+        self.not_converged = 0
+        self.before = 0
+        self.merged = 0
+        self.kept_small = 0
+        self.merged_unverified = 0
+
+    def add(self, res: _WorkResult) -> None:
+        r = res.simplified
+        if r is not None and (r.cancelled_minima or r.cancelled_maxima):
+            self.work_cells_simplified += 1
+            self.cancelled += r.cancelled_minima + r.cancelled_maxima
+            self.max_persistence = max(self.max_persistence, r.max_cancelled_persistence)
+            self.max_change = max(self.max_change, r.max_change)
+            self.not_converged += int(not r.converged)
+        self.before += res.cells_before_merging
+        self.merged += sum(res.absorbed.values())
+        self.kept_small += len(res.small)
+        self.merged_unverified += sum(1 for c in res.absorbed if c in res.problems)
+
+    def summary(self, params: Mapping[str, Any]) -> dict[str, Any]:
+        tau = params["prune_height_m_used"]
+        return {
+            "persistence_simplification": {
+                "threshold_m": tau,
+                "why": (f"critical-point pairs of the height functions less persistent than the prune height "
+                        f"(max({tau:.4f} m, prune_edge_lengths x mean edge length); {params['prune_height_m_source']}) "
+                        f"were cancelled before cutting: a pair that low changes no pass, and mesh noise makes "
+                        f"many"),
+                "cancelled_extrema": self.cancelled,
+                "work_cells_simplified": self.work_cells_simplified,
+                "max_cancelled_persistence_m": self.max_persistence,
+                "max_height_change_m": self.max_change,
+                "not_converged": self.not_converged,
+            },
+            "small_cell_merging": {
+                "min_cell_area_m2": params["min_cell_area_m2_used"],
+                "min_cell_width_m": params["min_cell_width_m_used"],
+                "curvature_limit_per_m": params["merge_curvature_limit_per_m"],
+                "why": ("a cell smaller than the spray footprint or narrower than a pass spacing cannot be "
+                        "painted by passes of its own: it joins a neighbour in its geometric cell, one whose "
+                        "union is a monotone disk first, then one keeping the passes' estimated geodesic "
+                        "curvature within the limit (else the least curved union); a cell whose every "
+                        "union would be a ring around a hole stays, flagged small"),
+                "cells_before": self.before,
+                "merged": self.merged,
+                "still_small": self.kept_small,
+                "merged_cells_unverified": self.merged_unverified,
+            },
+        }
 
 
 class TopologicalStage:
     """Splits each geometric cell into monotone disks for a Morse height function (module docstring)."""
 
     name = "topological"
+    #: ``segment()`` hands the ``[spray]`` configuration to this stage (its defaults derive from it)
+    uses_spray = True
 
-    def __init__(self, config: TopologicalConfig | None = None):
+    def __init__(self, config: TopologicalConfig | None = None, *, spray=None):
         if config is None:
             config = TopologicalConfig()
         if not isinstance(config, TopologicalConfig):
             raise InputError(f"TopologicalStage needs a TopologicalConfig, got {type(config).__name__}")
         self.config = config
+        self.scales = spray_scales(spray)
+        self._min_area = None  # set per run from the geometric stage
+
+    def prune_height(self, s: Surface) -> float:
+        """The prune height on cell surface ``s`` (metres; see ``TopologicalConfig``)."""
+        return self._prune_height(s)
+
+    def resolved(self) -> dict[str, Any]:
+        """The thresholds in use and where they come from (for the stage parameters)."""
+        cfg = self.config
+        sc = self.scales
+        out = {"spray_scales": sc.to_dict()}
+        if cfg.prune_height_m is None:
+            out["prune_height_m_used"] = 0.5 * sc.spacing_m
+            out["prune_height_m_source"] = f"half the pass spacing of {sc.source}"
+        else:
+            out["prune_height_m_used"] = cfg.prune_height_m
+            out["prune_height_m_source"] = "config"
+        if cfg.min_cell_width_m is None:
+            out["min_cell_width_m_used"] = sc.spacing_m
+            out["min_cell_width_m_source"] = f"the pass spacing of {sc.source}"
+        else:
+            out["min_cell_width_m_used"] = cfg.min_cell_width_m
+            out["min_cell_width_m_source"] = "config"
+        return out
 
     # ------------------------------------------------------------------ public
     def segment(self, surface: Surface, segmentation: Segmentation | None = None, *, curvature=None) -> StageResult:
@@ -327,8 +471,14 @@ class TopologicalStage:
         self._curv = curvature
         self._base = base
         cfg = self.config
+        gp = prev.parameters
+        if gp.get("min_cell_area_m2_used") is not None:
+            self._min_area = (float(gp["min_cell_area_m2_used"]), "the geometric stage's min_cell_area_m2")
+        else:
+            self._min_area = (self.scales.footprint_m2, f"the spray footprint of {self.scales.source}")
 
         Vs, Fs, Hs, parent_face, parent_label, labels, infos = [], [], [], [], [], [], []
+        totals = _Totals()
         offset_v = 0
         next_label = 0
         n_geo = prev.n_cells
@@ -367,8 +517,13 @@ class TopologicalStage:
                                  "height_max_m": float(hmax[c]), "verified": c not in res.problems})
                     if c in res.problems:
                         info["problem"] = res.problems[c]
+                    if c in res.absorbed:
+                        info["absorbed_small_cells"] = res.absorbed[c]
+                    if c in res.small:
+                        info["small"] = res.small[c]
                     infos.append(info)
                 next_label += dec.n_cells
+                totals.add(res)
         V_all = np.concatenate(Vs)
         F_all = np.concatenate(Fs)
         out_surface = Surface(V_all, F_all, name=surface.name)
@@ -382,6 +537,9 @@ class TopologicalStage:
             "height_functions": {k: int(sum(1 for i in infos if i["height_function"] == k)) for k in HEIGHT_FUNCTIONS},
             "unverified_cells": int(sum(1 for i in infos if not i["verified"])),
         })
+        params.update(self.resolved())
+        params["min_cell_area_m2_used"], params["min_cell_area_m2_source"] = self._min_area
+        params.update(totals.summary(params))
         return StageResult.from_labels(
             self.name, out_surface, np.concatenate(labels), np.concatenate(parent_face),
             parent_labels=np.concatenate(parent_label), face_rms_curvature=face_rms, cell_info=infos,
@@ -403,7 +561,7 @@ class TopologicalStage:
         if force == "linear":
             kind, why = "single", "height_function = linear in the config"
         elif spread <= cfg.planar_max_normal_angle_deg and force == "auto":
-            kind, why = "planar", (f"planar: face normals within {spread:.2f} deg of the mean normal "
+            kind, why = "planar", (f"planar: face normals of 99% of the area within {spread:.2f} deg of the mean normal "
                                    f"(<= {cfg.planar_max_normal_angle_deg} deg)")
         sums: dict[str, float | None] = {"h1": None, "h2": None}
         if kind is None:
@@ -468,27 +626,36 @@ class TopologicalStage:
         info["height_sum_h2_m"] = sums["h2"]
         failures = []
         best = None
+        tau = self._prune_height(s)
         for cand in candidates:
-            cp = critical_points(s, cand.h)
-            dec = reeb_decomposition(s.vertices, s.faces, cand.h, cp.levels, snap=cfg.snap,
-                                     prune_height=self._prune_height(s),
+            hs, simp = simplify_height(s.vertex_adjacency, cand.h, tau, s.boundary_vertices) if tau > 0 \
+                else (cand.h, None)
+            cp = critical_points(s, hs)
+            dec = reeb_decomposition(s.vertices, s.faces, hs, cp.levels, snap=cfg.snap, prune_height=tau,
                                      level_tolerance=self._level_tolerance(s))
             ok = dec.checks.ok
             if best is None or int((~ok).sum()) < int((~best[2].checks.ok).sum()):
-                best = (cand, cp, dec)
+                best = (cand, cp, dec, simp)
             if ok.all():
                 break
             failures.append(f"{cand.kind}: " + "; ".join(dec.checks.problems()[:3]))
-        cand, cp, dec = best
+        cand, cp, dec, simp = best
+        ok_before = dec.checks.ok.copy()
+        n_before = dec.n_cells
+        dec, absorbed, small, origin = self._merge_small(s, dec, tau)
         if cfg.coarsen_cuts:  # only the kept attempt: the others are thrown away
             dec = coarsened(s.vertices, s.faces, dec, snap=cfg.snap)
         problems: dict[int, str] = {}
         if not dec.checks.ok.all():
-            if cfg.require_verified:
+            bad = {int(c): msg.split(": ", 1)[1]
+                   for c, msg in zip(np.flatnonzero(~dec.checks.ok), dec.checks.problems())}
+            # a merged cell fails because of the merge when every cell it was made of passed alone
+            merge_made = {c for c in bad if c in absorbed and ok_before[origin[c]].all()}
+            if cfg.require_verified and len(merge_made) < len(bad):
                 raise StageError(self.name, "no height function gives monotone disk cells: " + " | ".join(failures),
                                  cell=g)
-            problems = {int(c): msg.split(": ", 1)[1]
-                        for c, msg in zip(np.flatnonzero(~dec.checks.ok), dec.checks.problems())}
+            problems = {c: (f"merged with {absorbed[c]} cell(s) too small or narrow to paint alone: " + p
+                            if c in absorbed else p) for c, p in bad.items()}
         info.update({
             "height_function": cand.kind,
             "reason": cand.reason if not problems else
@@ -501,11 +668,62 @@ class TopologicalStage:
         })
         if failures:
             info["failed_attempts"] = failures
-        return _WorkResult(dec, cand, info, problems)
+        if simp is not None and (simp.cancelled_minima or simp.cancelled_maxima):
+            info["persistence"] = {"cancelled_extrema": simp.cancelled_minima + simp.cancelled_maxima,
+                                   "max_cancelled_persistence_m": simp.max_cancelled_persistence,
+                                   "max_height_change_m": simp.max_change, "converged": simp.converged}
+        return _WorkResult(dec, cand, info, problems, absorbed, small, simp, n_before)
+
+    def _merge_small(self, s: Surface, dec: ReebDecomposition, tau: float):
+        """Small and narrow cells of one work cell joined to neighbours (``small_cells``).
+
+        Returns the decomposition (relabelled when anything merged), ``{new cell: number of small
+        cells it absorbed}``, ``{new cell: why it is still small}`` and ``origin`` (a list per new
+        cell of the cells it was made of, in the decomposition's old ids).
+        """
+        cfg = self.config
+        min_area = self._min_area[0]
+        min_width = self.resolved()["min_cell_width_m_used"]
+        ident = [np.array([c]) for c in range(dec.n_cells)]
+        if min_area <= 0 and min_width <= 0:
+            return dec, {}, {}, ident
+        if dec.n_cells <= 1:
+            a = float(s.area)
+            be = s.boundary_edges
+            perim = float(np.linalg.norm(s.vertices[be[:, 1]] - s.vertices[be[:, 0]], axis=1).sum()) if len(be) else 0.0
+            width = 2.0 * a / perim if perim > 0 else math.inf
+            why = (f"area {a:.4f} m^2 < {min_area:.4f} m^2" if a < min_area else
+                   f"mean width {width:.4f} m < {min_width:.4f} m" if width < min_width else None)
+            small = {0: why + "; the whole of its geometric cell: no neighbouring cell in it to join"} if why else {}
+            return dec, {}, small, ident
+        cut = dec.cut
+        cs = Surface(cut.vertices, cut.faces)
+        Ks = face_gaussian_integral(s)
+        pf = cut.parent_face
+        Kf = Ks[pf] * cs.face_areas / np.maximum(s.face_areas[pf], 1e-300)
+        def accept(faces: np.ndarray) -> bool:  # the union is a monotone disk, as the decomposition checks it
+            return bool(check_cells(cut.vertices, cut.faces[faces], cut.values, np.zeros(len(faces), np.int64),
+                                    tau, dec.exempt).ok.all())
+
+        res = merge_small_cells(cut.vertices, cut.faces, cut.values, dec.labels, Kf, min_area_m2=min_area,
+                                min_width_m=min_width, curvature_limit_per_m=cfg.merge_curvature_limit_per_m,
+                                accept=accept)
+        small = {}
+        old_to_new = np.zeros(dec.n_cells, dtype=np.int64)
+        old_to_new[dec.labels] = res.labels
+        for k in res.kept_small:
+            small[int(old_to_new[k["cell"]])] = k["reason"]
+        if not res.merges:
+            return dec, {}, small, ident
+        n_new = int(res.labels.max()) + 1
+        origin = [np.flatnonzero(old_to_new == c) for c in range(n_new)]
+        absorbed = {c: int(len(o) - 1) for c, o in enumerate(origin) if len(o) > 1}
+        return relabelled(dec, res.labels, tau), absorbed, small, origin
 
     def _prune_height(self, s: Surface) -> float:
         cfg = self.config
-        return max(cfg.prune_height_m, cfg.prune_edge_lengths * s.mean_edge_length)
+        base = cfg.prune_height_m if cfg.prune_height_m is not None else 0.5 * self.scales.spacing_m
+        return max(base, cfg.prune_edge_lengths * s.mean_edge_length)
 
     def _level_tolerance(self, s: Surface) -> float:
         return self.config.level_tolerance_m
