@@ -27,7 +27,9 @@ not checked).  Every pass at least that long, regular or ``fill``, must
 have ``|mean_geodesic_curvature_per_m| <= geodesic_curvature_limit_per_m``;
 the planner drops fill passes over the limit, and keeps over-limit passes
 only in a cell that hit ``max_cells_per_cell`` (``limit_reached``), which
-therefore fails the check too (the message names the cell).
+therefore fails the check too (the message names the cell).  Passes added
+beyond a free edge (``edge``) follow the edge off the surface and are exempt
+(``exempt_edge``), as the path stage exempts them.
 Note that score.json's ``worst_pass_geodesic_curvature_per_m`` is the
 maximum over *all* passes, short ones included, so it may exceed the limit
 on a run that passes this check.
@@ -106,11 +108,15 @@ def pass_curvature_check(passes: Iterable[Mapping[str, Any]], limit_per_m: float
         ``mean_geodesic_curvature_per_m`` in 1/m)
     limit_per_m : ``geodesic_curvature_limit_per_m`` of the plan, 1/m (> 0)
     min_pass_length_m : passes shorter than this (metres) are exempt
+    Passes added beyond a free edge (``edge``: true, by ``planning.pass_modifiers.free_edges``) are
+    exempt too and counted in ``exempt_edge``: they lie off the surface along the edge and follow its
+    shape (a window corner bends them), so the level-set passes' curvature limit does not apply; the
+    planner does not split them either.
 
     Returns
     -------
     dict with ``limit_per_m``, ``min_pass_length_m``, ``checked`` (passes at
-    least the minimum length), ``exempt_short`` (shorter ones),
+    least the minimum length), ``exempt_short`` (shorter ones), ``exempt_edge`` (edge passes),
     ``worst_checked_per_m`` (largest |mean geodesic curvature| of the checked
     passes, 0 if none), ``worst_all_per_m`` (over every pass) and
     ``over_limit``: the checked passes over the limit, as
@@ -129,12 +135,15 @@ def pass_curvature_check(passes: Iterable[Mapping[str, Any]], limit_per_m: float
     min_len = float(min_pass_length_m)
     if not (math.isfinite(limit) and limit > 0):
         raise ValueError(f"geodesic curvature limit must be > 0 1/m, got {limit_per_m!r}")
-    checked = exempt = 0
+    checked = exempt = exempt_edge = 0
     worst_checked = worst_all = 0.0
     over = []
     for i, p in enumerate(passes):
         k = abs(float(p["mean_geodesic_curvature_per_m"]))
         worst_all = max(worst_all, k)
+        if p.get("edge"):
+            exempt_edge += 1
+            continue
         if float(p["length_m"]) < min_len:
             exempt += 1
             continue
@@ -145,7 +154,7 @@ def pass_curvature_check(passes: Iterable[Mapping[str, Any]], limit_per_m: float
                          "fill": bool(p.get("fill", False)),
                          "mean_geodesic_curvature_per_m": _sig(p["mean_geodesic_curvature_per_m"])})
     return {"limit_per_m": _sig(limit), "min_pass_length_m": _sig(min_len), "checked": checked,
-            "exempt_short": exempt, "worst_checked_per_m": _sig(worst_checked),
+            "exempt_short": exempt, "exempt_edge": exempt_edge, "worst_checked_per_m": _sig(worst_checked),
             "worst_all_per_m": _sig(worst_all), "over_limit": over}
 
 

@@ -96,6 +96,13 @@ def test_curvature_check_exempts_short_passes_only():
     assert r["worst_checked_per_m"] == 0.8 and r["worst_all_per_m"] == 19.0
 
 
+def test_curvature_check_exempts_passes_beyond_free_edges():
+    edge = {**_pass(0.5, 3.1, cell=2), "edge": True}  # follows a window corner off the surface
+    r = pass_curvature_check([_pass(1.0, 0.3), edge, _pass(0.6, 0.7, cell=3)], 0.5, 0.08)
+    assert (r["checked"], r["exempt_short"], r["exempt_edge"]) == (2, 0, 1)
+    assert [p["cell"] for p in r["over_limit"]] == [3] and r["worst_all_per_m"] == 3.1
+
+
 def test_curvature_check_rejects_a_bad_limit():
     with pytest.raises(ValueError):
         pass_curvature_check([], 0.0, 0.1)
