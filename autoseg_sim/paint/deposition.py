@@ -531,6 +531,16 @@ def deposit(surface: Surface, trajectory: Trajectory, spray: SprayConfig | None 
     Returns
     -------
     DepositionResult
+
+    Example
+    -------
+    >>> from autoseg_sim.geometry import primitives as P
+    >>> from autoseg_sim.geometry.surface import Surface
+    >>> from autoseg_sim.planning.plan import plan
+    >>> plate = Surface(*P.plane(1.0, 1.0, 0.05))
+    >>> film = deposit(plate, plan(plate, config={"planner": "raster"}).trajectory)
+    >>> 20 < float(np.median(film.thickness_um)) < 60  # near the 40 um target in the middle
+    True
     """
     solver = DepositionSolver(surface, spray or SprayConfig(), occlusion=occlusion, te_rays=te_rays, seed=seed)
     return solver.deposit(trajectory, face_mask=face_mask, dense=dense, max_step_fraction=max_step_fraction)

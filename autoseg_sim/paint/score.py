@@ -354,6 +354,14 @@ def score(
     dict with keys mean_um, std_um, cv, min_um, p05_um, p95_um, max_um, in_spec_fraction,
     coverage_fraction, transfer_efficiency, cycle_time_s, path_length_m, passes, turns, cells,
     target, per_cell, boundary_band, bands (``None`` where the input needed is not given).
+
+    Example
+    -------
+    >>> from autoseg_sim.geometry import primitives as P
+    >>> plate = Surface(*P.plane(1.0, 1.0, 0.1))
+    >>> s = score(plate, np.full(plate.n_vertices, 42.0), target_thickness_um=40.0)
+    >>> round(s["mean_um"], 3), round(s["cv"], 12), s["in_spec_fraction"]
+    (42.0, 0.0, 1.0)
     """
     if not isinstance(surface, Surface):
         raise InputError("score needs a Surface")

@@ -331,6 +331,13 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     Raises
     ------
     InputError on bad configuration or a segmentation of another surface.
+
+    Example
+    -------
+    >>> from autoseg_sim.scenes.registry import scene
+    >>> result = plan(scene("sphere_cap", resolution=0.1).surface, config={"planner": "raster"})
+    >>> result.trajectory.duration_s > 0, len(result.passes) > 5
+    (True, True)
     """
     if config is None:
         config = PlanConfig()

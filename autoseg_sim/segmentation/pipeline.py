@@ -228,6 +228,13 @@ def segment(surface, config: SegmentConfig | Mapping[str, Any] | None = None, *,
         Not a Surface, an unknown or unavailable stage, a bad config value.
     StageError
         A stage failed unexpectedly.
+
+    Example
+    -------
+    >>> from autoseg_sim.scenes.registry import scene
+    >>> seg = segment(scene("sphere_cap", resolution=0.1).surface)
+    >>> seg.stage_names, len(seg.final.cells) >= 1
+    (('geometric', 'topological'), True)
     """
     from ..geometry.surface import Surface
 
