@@ -24,6 +24,7 @@ _EXPORTS = {
     "deposit": "autoseg_sim.paint.deposition",
     "score": "autoseg_sim.paint.score",
     "run": "autoseg_sim.api",
+    "replay": "autoseg_sim.sim.replay",
     "RunResult": "autoseg_sim.api",
     "InputError": "autoseg_sim.errors",
     "StageError": "autoseg_sim.errors",

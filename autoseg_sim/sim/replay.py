@@ -987,6 +987,19 @@ def speed_report(planned: Trajectory, reached: Trajectory, planned_index: np.nda
 
 def replay(surface: Surface | None, trajectory: Trajectory, config: RobotConfig | None = None,
            body_via_file: bool | None = None, nominal_flow_cm3_min: float | None = None) -> ReplayResult:
-    """One-off replay: set up the booth, replay ``trajectory``, close the booth (see ``Replayer``)."""
+    """One-off replay: set up the booth, replay ``trajectory``, close the booth (see ``Replayer``).
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> from autoseg_sim.trajectory import Trajectory
+    >>> T = np.tile(np.eye(4), (5, 1, 1))
+    >>> T[:, :3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]     # spray axis +y
+    >>> T[:, 0, 3] = np.linspace(-0.2, 0.2, 5); T[:, 2, 3] = 1.2
+    >>> res = replay(None, Trajectory(np.linspace(0, 1, 5), T, [True] * 5),
+    ...              RobotConfig(sides="right", center_on_surface=False, layout="fixed"))
+    >>> res.report["unreachable"], [t.name for t in res.tracks]
+    (0, ['right'])
+    """
     with Replayer(surface, config, body_via_file=body_via_file, nominal_flow_cm3_min=nominal_flow_cm3_min) as rp:
         return rp.run(trajectory)
