@@ -26,15 +26,30 @@ def test_focus_passes_within_the_limit_and_off_the_holes(focus_plan):
     sc, r = focus_plan
     limit = r.parameters["geodesic_curvature_limit_per_m"]
     assert limit == 0.5
-    long_passes = [p for p in r.passes if p.length_m >= r.parameters["min_pass_length_m"]]
+    # the level-set passes; the passes added beyond free edges follow the edge off the surface
+    long_passes = [p for p in r.passes if p.length_m >= r.parameters["min_pass_length_m"] and not p.edge]
     assert len(long_passes) > 100
     assert max(abs(p.mean_geodesic_curvature_per_m) for p in long_passes) <= limit
-    # no pass enters a hole: every point on the surface, every chord within a sagitta of it
-    ck = ClearanceChecker(sc.surface, 0.1)
-    P = np.concatenate([p.points for p in r.passes])
-    mid = np.concatenate([0.5 * (p.points[1:] + p.points[:-1]) for p in r.passes])
+    # no pass enters a hole except where it paints past a free edge on purpose: every point of a
+    # pass's own stretch on the surface, every chord within a sagitta of it; the extensions and the
+    # passes beyond free edges stay within their planned distance of the surface
+    ck = ClearanceChecker(sc.surface, 0.2)
+    own, extra = [], []
+    for p in r.passes:
+        if p.edge:
+            extra.append(p.points)
+            continue
+        s_ = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p.points, axis=0), axis=1))]
+        e0, e1 = (p.extension_m if p.extension_m is not None else (0.0, 0.0))
+        inside = (s_ >= e0 - 1e-9) & (s_ <= s_[-1] - e1 + 1e-9)
+        own.append(p.points[inside])
+        extra.append(p.points[~inside])
+    P = np.concatenate(own)
     assert ck.distance(P).max() < 1e-5
+    mid = np.concatenate([0.5 * (q[1:] + q[:-1]) for q in own if len(q) > 1])
     assert ck.distance(mid).max() < 3e-3
+    bound = r.parameters["free_edge_cross_m"] + r.parameters["free_edge_along_m"]  # an edge pass, extended
+    assert ck.distance(np.concatenate(extra)).max() <= bound + 0.01
     # the cells tile the body
     st = r.segmentation.stage("path")
     assert sum(c.area_m2 for c in st.cells) == pytest.approx(sc.surface.area, rel=1e-6)

@@ -275,8 +275,9 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     T[:3, 3] = [0.0, RAIL_Y + 2.0, 0.3]
     surf = dome.submesh(keep).surface.transformed(T)
     # slow enough that the joints need no time scaling over the convex dome
-    traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1,
-                                       "speed_m_s": 0.5}).trajectory
+    # (free edges not painted past: the extensions would leave the part of the dome the test keeps in reach)
+    traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1, "speed_m_s": 0.5},
+                         path_config={"free_edges": False}).trajectory
     cfg = RobotConfig(layout="fixed", sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y,
                       acceleration_limits=(1e3,) * 7, rest_at_ends=False)
     with Replayer(surf, cfg) as rp:
