@@ -6,7 +6,10 @@ The cases: sphere_cap and cuboid_corner at 0.06 m, hierarchical and raster, plan
 0.08, no robots, scores only.  Both runs start from empty folders (nothing reused).  The JSON holds
 the wall time of each, the speed-up (sequential / parallel), and the scheduling overhead per case:
 (parallel wall time x workers - the cases' own seconds in the parallel run) / cases, which counts
-the cluster's start-up, the idle tail and the task traffic.
+the idle tail and the task traffic.  The sequential run is warm (one case run first, outside the
+timing); the parallel run is timed from the moment the cluster is up and its workers have imported
+the pipeline (``engine.warm_worker``), so both compare running the cases; the cluster's start-up and
+the workers' imports are reported beside (``cluster_start_s``) and in ``speedup_end_to_end``.
 
 Usage: scripts/bench_sweep.py [--out bench_out/sweep.json] [--workers 2]
 """
@@ -40,7 +43,7 @@ def main(argv=None) -> int:
 
     from autoseg_sim.atomic_io import write_json
     from autoseg_sim.sweep.case_run import run_case
-    from autoseg_sim.sweep.engine import run_sweep
+    from autoseg_sim.sweep.engine import local_client, run_sweep, warm_worker
     from autoseg_sim.sweep.spec import parse_spec
 
     spec = parse_spec(SPEC, base_dir=REPO)
@@ -51,14 +54,23 @@ def main(argv=None) -> int:
         seq_rows = [run_case(c, Path(tmp) / "seq", spec.outputs) for c in spec.cases]
         t_seq = time.perf_counter() - t0
         t0 = time.perf_counter()
-        par_rows = run_sweep(spec, Path(tmp) / "par", workers=args.workers)
-        t_par = time.perf_counter() - t0
+        client, cluster = local_client(workers=args.workers)
+        try:
+            client.run(warm_worker)
+            t_start = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            par_rows = run_sweep(spec, Path(tmp) / "par", client=client)
+            t_par = time.perf_counter() - t1
+        finally:
+            client.close()
+            cluster.close()
     errors = [r["error"] for r in seq_rows + par_rows if r["error"]]
     own = sum(r["seconds.total"] for r in par_rows)
     n = len(spec.cases)
     doc = {
         "cases": n, "workers": args.workers, "errors": errors,
         "sequential_s": round(t_seq, 2), "parallel_s": round(t_par, 2), "speedup": round(t_seq / t_par, 3),
+        "cluster_start_s": round(t_start, 2), "speedup_end_to_end": round(t_seq / (t_par + t_start), 3),
         "case_seconds_sequential": round(sum(r["seconds.total"] for r in seq_rows), 2),
         "case_seconds_parallel": round(own, 2),
         "scheduling_overhead_per_case_s": round((t_par * args.workers - own) / n, 3),

@@ -46,7 +46,16 @@ def _client(scheduler: str | None, workers: int | None, memory_limit: str):
                      # one task per worker thread at a time: a worker that dies takes only its own case
                      "distributed.scheduler.worker-saturation": 1.0,
                      "distributed.worker.daemon": False,
-                     "distributed.admin.system-monitor.gil.enabled": False})
+                     "distributed.admin.system-monitor.gil.enabled": False,
+                     # the statistical profiler samples every thread's stack every 10 ms, holding the
+                     # GIL; a sweep does not need it
+                     "distributed.worker.profile.enabled": False,
+                     # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers: glibc then gives
+                     # memory back after every large free, and the pipeline's many short-lived numpy
+                     # arrays made every case 37 % slower (8 small cases, one process: 18.2 s, 24.9 s
+                     # with the variable).  The thread caps stay.
+                     "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
+                                                             "OPENBLAS_NUM_THREADS": 1}})
     if scheduler is not None:
         if workers is not None:
             raise InputError("--workers is for the local cluster; an existing cluster (--scheduler) has its own")
@@ -74,12 +83,32 @@ def _died_row(case, exc: BaseException) -> dict[str, Any]:
     return row
 
 
+def warm_worker() -> str:
+    """Import the pipeline in a worker (numpy, scipy, trimesh, Open3D, PyBullet, numba's caches), so
+    the first case a worker runs does not pay it; returns the worker's name."""
+    import importlib
+
+    for name in ("autoseg_sim.workflow", "autoseg_sim.paint.deposition", "autoseg_sim.planning.plan",
+                 "autoseg_sim.segmentation.pipeline", "autoseg_sim.sim.replay", "autoseg_sim.pictures"):
+        importlib.import_module(name)
+    from .case_run import worker_name
+
+    return worker_name()
+
+
+def local_client(workers: int | None = None, memory_limit: str = "auto"):
+    """``(Client, LocalCluster)`` as ``run_sweep`` makes them, for callers that run several sweeps
+    (or time one) on the same cluster; close both when done."""
+    return _client(None, workers, memory_limit)
+
+
 def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, scheduler: str | None = None, workers: int | None = None,
               memory_limit: str = "auto", progress: Progress = _noop,
-              runner: Callable[..., dict[str, Any]] = run_case) -> list[dict[str, Any]]:
+              runner: Callable[..., dict[str, Any]] = run_case, client=None) -> list[dict[str, Any]]:
     """The rows of every case of ``spec`` (in the spec's case order), running what is not finished.
 
-    ``runner`` is ``case_run.run_case`` (tests pass one that crashes its worker).
+    ``runner`` is ``case_run.run_case`` (tests pass one that crashes its worker); ``client`` an open
+    Dask client to use instead of making one (it is left open).
     """
     out = Path(out)
     rows: dict[str, dict[str, Any]] = {}
@@ -95,7 +124,9 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, scheduler: str | None 
     if todo:
         from distributed import as_completed
 
-        client, cluster = _client(scheduler, workers, memory_limit)
+        own = client is None
+        if own:
+            client, cluster = _client(scheduler, workers, memory_limit)
         try:
             futures = {client.submit(runner, case, str(out), spec.outputs, key=f"case-{case.id}", pure=False): case
                        for case in todo}
@@ -108,8 +139,9 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, scheduler: str | None 
                 fut.release()  # a result lost with a dying worker later is not recomputed
                 progress("sweep", len(rows) / total)
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            if own:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     progress("sweep", 1.0)
     return [rows[c.id] for c in spec.cases]
