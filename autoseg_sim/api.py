@@ -128,9 +128,9 @@ def run(source, out: str | os.PathLike | None = None, config: Mapping[str, Any] 
     rd = MemoryRunDir() if out is None else RunDir.create(out)
     with rd.locked():
         surface_step(job, rd, progress=bar, picture=out is not None)
+        planned = plan_step(job, rd, planner, progress=bar)
         score = simulate_step(job, rd, planner=planner, use_robot=robots, progress=bar,
-                              recording=recording and out is not None, pictures=out is not None)
-        planned = plan_step(job, rd, planner, progress=bar)  # reused: what simulate_step planned
+                              recording=recording and out is not None, pictures=out is not None, planned=planned)
         if out is None:
             thickness = rd.arrays["thickness.npz"][1]
         else:

@@ -298,14 +298,16 @@ def _robot_animations(job: Job, rep, robot_cfg):
 
 
 def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot: bool = True,
-                  progress: Progress = _noop, recording: bool = True, pictures: bool = True) -> dict[str, Any]:
+                  progress: Progress = _noop, recording: bool = True, pictures: bool = True,
+                  planned: "PlannedRun | None" = None) -> dict[str, Any]:
     """Plan (or reuse the plan in DIR), replay on the robots, build and score the film; write
     thickness.npz, score.json, joints.npz, recording.rrd, thickness.png and cells.png.
-    Returns the score."""
+    ``planned``: the ``plan_step`` result when the caller has it already.  Returns the score."""
     from .paint_simulation import simulate_paint
 
     rec_cfg = job.config.recording
-    planned = plan_step(job, rd, planner, progress=progress)
+    if planned is None:
+        planned = plan_step(job, rd, planner, progress=progress)
     pt = paint_target_for(job)
     labels = planned.cell_labels(job.surface)
     sim = simulate_paint(job.surface, planned.trajectory, job.config, use_robot=use_robot, face_mask=pt.face_mask,

@@ -24,6 +24,16 @@ from dataclasses import dataclass
 import numpy as np
 
 
+#: Below this length (m), or with no time, a motion is timed rather than given a speed.
+MIN_LENGTH_M = 1e-4
+
+
+def number_text(x: float, digits: int = 3) -> str:
+    """``x`` with at most ``digits`` decimals, trailing zeros dropped, no negative zero (robot languages)."""
+    s = f"{x:.{digits}f}"
+    return "0" if s in (f"-{0:.{digits}f}", f"{0:.{digits}f}") else s.rstrip("0").rstrip(".")
+
+
 @dataclass(frozen=True)
 class Motion:
     target: int          # program sample the motion ends at
@@ -34,6 +44,11 @@ class Motion:
     spray: bool          # spray state during the motion
     event: str           # "on", "off", "flow" (flow change while on) or "" at the end of the motion
     flow_after_cm3_min: float
+
+    @property
+    def has_speed(self) -> bool:
+        """Long enough and with time to be programmed by its speed (else by its time)."""
+        return self.length_m >= MIN_LENGTH_M and self.time_s > 0
 
 
 def motions(program) -> list[Motion]:

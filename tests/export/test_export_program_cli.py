@@ -53,7 +53,6 @@ def test_refusals(robot_run, tmp_path, capsys):
     ideal = tmp_path / "ideal"
     assert main(["run", "sphere_cap", "--resolution", "0.1", "--no-robot", "--out", str(ideal), "--quiet"]) == 0
     capsys.readouterr()
-    score = json.loads((robot_run / "score.json").read_text())
     cases = [
         ([str(ideal), "--format", "rapid", "--out", str(tmp_path / "x")], "a run without robots"),
         ([str(tmp_path / "nowhere"), "--format", "rapid", "--out", str(tmp_path / "x")], "run folder not found"),
@@ -62,10 +61,21 @@ def test_refusals(robot_run, tmp_path, capsys):
         ([str(robot_run), "--format", "rapid", "--out", str(robot_run / "score.json"), "--force"], "is not a folder"),
         ([str(robot_run), "--format", "rapid", "--out", str(tmp_path), "--tolerance-mm", "0", "--force"], "--tolerance-mm"),
     ]
-    if score["robot"].get("unreachable_spray", 0):
-        cases.append(([str(robot_run), "--format", "krl", "--out", str(tmp_path / "k")], "sprayed waypoints were not reached"))
+    # a run whose sprayed waypoints were not all reached: refused without --force, exported with it
+    missed = tmp_path / "missed"
+    missed.mkdir()
+    (missed / "score.json").write_text("{}")
+    with np.load(robot_run / "program.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["meta"]))
+    arrays["meta"] = np.array(json.dumps({**meta, "unreachable_spraying": 3}))
+    np.savez(missed / "program.npz", **arrays)
+    cases.append(([str(missed), "--format", "krl", "--out", str(tmp_path / "k")],
+                  "3 sprayed waypoints were not reached by any robot"))
     for argv, words in cases:
         assert main(["export-program", *argv]) == 2, argv
         err = capsys.readouterr().err.strip()
         assert words in err and "\n" not in err, err
     assert not (tmp_path / "x").exists() and not (tmp_path / "k").exists()
+    assert main(["export-program", str(missed), "--format", "krl", "--out", str(tmp_path / "k"), "--force"]) == 0
+    assert sorted(p.name for p in (tmp_path / "k").iterdir()) == ["left.src", "right.src"]

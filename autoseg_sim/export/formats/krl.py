@@ -22,9 +22,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ...atomic_io import write_text
-from ..motions import motions
+from ..motions import motions, number_text as _num
 from ..postprocessor import PostProcessor
-from .rapid import MIN_LENGTH_M, _num
 
 SPRAY_OUT = 1
 FLOW_OUT = 1
@@ -65,7 +64,7 @@ class Krl(PostProcessor):
             if want_cdis != cdis:
                 L.append(f"$APO.CDIS = {want_cdis:.1f}")
                 cdis = want_cdis
-            if m.length_m >= MIN_LENGTH_M and m.time_s > 0:
+            if m.has_speed:
                 v = round(m.speed_m_s, 4)
                 if v != vel:
                     L.append(f"$VEL.CP = {v:.4f}")

@@ -22,13 +22,9 @@ import math
 import numpy as np
 
 from ...atomic_io import write_text
-from ..motions import brush_of, brush_table, motions
+from ..motions import brush_of, brush_table, motions, number_text as _num
 from ..postprocessor import PostProcessor
 from .tcp_csv import quaternions_wxyz
-
-#: Below this length (m) a motion is timed (``\\T``), not given a speed.
-MIN_LENGTH_M = 1e-4
-
 
 def quadrant(angle_rad: float) -> int:
     """ABB ``confdata`` quadrant of an axis angle: floor(angle / 90 deg)."""
@@ -42,11 +38,6 @@ def confdata(q_arm: np.ndarray) -> tuple[int, int, int, int]:
     j = np.asarray(q_arm, float)
     cfx = (1 if j[4] < 0 else 0) + (2 if j[2] < -math.pi / 2 else 0)
     return quadrant(j[0]), quadrant(j[3]), quadrant(j[5]), cfx
-
-
-def _num(x: float, digits: int = 3) -> str:
-    s = f"{x:.{digits}f}"
-    return "0" if s in (f"-{0:.{digits}f}", f"{0:.{digits}f}") else s.rstrip("0").rstrip(".")
 
 
 def robtarget(pos_mm, quat_wxyz, conf, rail_mm) -> str:
@@ -67,7 +58,7 @@ class Rapid(PostProcessor):
         Q = quaternions_wxyz(program.world_from_tool)
         table = brush_table(program)
         ms = motions(program)
-        speeds = sorted({max(1, int(round(m.speed_m_s * 1000))) for m in ms if m.length_m >= MIN_LENGTH_M and m.time_s > 0})
+        speeds = sorted({max(1, int(round(m.speed_m_s * 1000))) for m in ms if m.has_speed})
         L = [f"MODULE {mod}",
              f"  ! autoseg-sim robot program for robot '{program.name}' ({context.source})",
              f"  ! {len(program)} targets, {len(ms)} motions, {program.duration_s:.3f} s; units mm, mm/s, deg",
@@ -88,7 +79,7 @@ class Rapid(PostProcessor):
         for m in ms:
             instr = "PaintL" if m.spray else "MoveL"
             zone = "z1" if m.spray else "z10"
-            if m.length_m >= MIN_LENGTH_M and m.time_s > 0:
+            if m.has_speed:
                 speed = f"vS{max(1, int(round(m.speed_m_s * 1000)))}"
             else:
                 speed = f"v100\\T:={_num(max(m.time_s, 1e-3), 3)}"
