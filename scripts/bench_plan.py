@@ -55,6 +55,9 @@ def _summary(result, seconds: float) -> dict:
         "cells_below_99pct_coverage": int((cov < 0.99).sum()),
         "passes_over_curvature_limit": int(((k > lim) & (L >= mn)).sum()),
         "passes_at_least_min_length": int((L >= mn).sum()),
+        "step_seconds": {k: float(v) for k, v in result.timings.items()},
+        "film_speeds": {k: v for k, v in result.modifiers.get("film_speeds", {}).items()
+                        if k not in ("unreachable", "under_target")},
     }
 
 

@@ -327,20 +327,24 @@ class CellLinker:
                 hi = m
         return lo
 
-    def _pass_speeds(self, points: np.ndarray, W: np.ndarray, factor: float = 1.0) -> np.ndarray:
+    def _pass_speeds(self, points: np.ndarray, W: np.ndarray, factor: float = 1.0,
+                     scale: np.ndarray | None = None) -> np.ndarray:
         """Bell speed of each pass segment: constant (``speed_reference = "tool"``), or such that the
         pass point on the surface, i.e. the centre of the spray pattern, moves at ``speed_m_s``
         (``"surface"``): on a convex panel the bell, further from the centre of curvature, moves
         faster by (R + standoff) / R, so the film per pass is the same as on a plane.  Both times
-        the pass's ``speed_factor`` (``factor``)."""
+        the pass's ``speed_factor`` (``factor``) and, per segment, ``scale`` ((k - 1,), the film
+        speeds' ``Pass.segment_speed_scale``; None: 1)."""
         v0 = self.o.speed_m_s * float(factor)
-        v = np.full(len(W) - 1, v0)
+        if scale is not None:
+            v0 = v0 * np.asarray(scale, dtype=np.float64)
+        v = np.broadcast_to(v0, (len(W) - 1,)).astype(np.float64)
         if self.o.speed_reference == "tool" or len(W) < 2:
             return v
         ls = np.linalg.norm(np.diff(points, axis=0), axis=1)
         lb = np.linalg.norm(np.diff(W[:, :3, 3], axis=0), axis=1)
         ok = ls > 1e-12
-        v[ok] = v0 * lb[ok] / ls[ok]
+        v[ok] = (v0 if np.ndim(v0) == 0 else v0[ok]) * lb[ok] / ls[ok]
         return v
 
     def pass_waypoints(self, p: Pass, pass_id: int) -> Waypoints:
@@ -356,9 +360,13 @@ class CellLinker:
                 flow = np.r_[flow, 0.5 * (p.flow[-1] + p.flow[0])]
             else:
                 flow = np.ones(k - 1)
+            scale = None
+            if p.speed_scale is not None:
+                d = 1.0 / np.asarray(p.speed_scale, dtype=np.float64)
+                scale = 2.0 / (d + np.roll(d, -1))
             return Waypoints(W, np.ones(k, bool), np.full(k, p.cell, np.int64), np.full(k, pass_id, np.int64),
-                             self._pass_speeds(pts, W, p.speed_factor), np.ones(k - 1, dtype=bool), flow)
-        speeds = self._pass_speeds(P, W, p.speed_factor)
+                             self._pass_speeds(pts, W, p.speed_factor, scale), np.ones(k - 1, dtype=bool), flow)
+        speeds = self._pass_speeds(P, W, p.speed_factor, None if p.speed_scale is None else p.segment_speed_scale())
         reach = min(max(2.0 * float(np.linalg.norm(P[1] - P[0])), 0.02), p.length_m)
         t0 = _travel_tangent(P, N, False, reach)
         t1 = _travel_tangent(P, N, True, reach)

@@ -68,6 +68,10 @@ class Pass:
     edge : a pass added beyond a free edge (``pass_modifiers.free_edges``), not a level set of the cell
     extension_m : (start, end) length by which the pass was extended past its cell's border at each
         end, spray on, metres
+    speed_scale : (k,) the pass's speed at each point relative to its planned speed (the nominal
+        speed times ``speed_factor``; None: 1 everywhere); the dwell (1 / speed) is linear between
+        points, so segment i runs at the harmonic mean of its two ends (set by
+        ``pass_modifiers.film_speeds``)
     """
 
     points: np.ndarray
@@ -83,6 +87,7 @@ class Pass:
     flow: np.ndarray | None = field(default=None, repr=False)
     edge: bool = False
     extension_m: tuple[float, float] = (0.0, 0.0)
+    speed_scale: np.ndarray | None = field(default=None, repr=False)
 
     def with_cell(self, cell: int) -> "Pass":
         return replace(self, cell=int(cell))
@@ -95,7 +100,7 @@ class Pass:
         return replace(self, points=self.points[::-1].copy(), normals=self.normals[::-1].copy(),
                        mean_geodesic_curvature_per_m=-self.mean_geodesic_curvature_per_m,
                        reference_tangents=rev(self.reference_tangents), flow=rev(self.flow),
-                       extension_m=(self.extension_m[1], self.extension_m[0]))
+                       extension_m=(self.extension_m[1], self.extension_m[0]), speed_scale=rev(self.speed_scale))
 
     def segment_flow(self) -> np.ndarray:
         """(k - 1,) relative flow of each segment (the mean of its ends; ones without ``flow``)."""
@@ -105,6 +110,15 @@ class Pass:
         f = np.asarray(self.flow, dtype=np.float64)
         return 0.5 * (f[:-1] + f[1:])
 
+    def segment_speed_scale(self) -> np.ndarray:
+        """(k - 1,) speed of each segment relative to the planned speed: the harmonic mean of its ends
+        (the dwell is linear along the segment; ones without ``speed_scale``)."""
+        k = len(self.points)
+        if self.speed_scale is None:
+            return np.ones(max(k - 1, 0))
+        d = 1.0 / np.asarray(self.speed_scale, dtype=np.float64)
+        return 2.0 / (d[:-1] + d[1:])
+
     def to_dict(self) -> dict:
         out = {"cell": self.cell, "length_m": self.length_m, "level_m": self.level_m, "closed": self.closed,
                "fill": self.fill, "edge": self.edge, "points": len(self.points), "speed_factor": self.speed_factor,
@@ -112,6 +126,9 @@ class Pass:
                "extension_m": [float(self.extension_m[0]), float(self.extension_m[1])]}
         if self.flow is not None:
             out["flow_min"] = float(np.min(self.flow))
+        if self.speed_scale is not None:
+            out["speed_scale_min"] = float(np.min(self.speed_scale))
+            out["speed_scale_max"] = float(np.max(self.speed_scale))
         return out
 
 

@@ -59,6 +59,7 @@ autoseg_sim.errors.InputError: config [plan] spacing_m = -1.0: out of range; all
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -73,7 +74,7 @@ from .linking import AirMover, CellLinker, ClearanceChecker, LinkOptions, Waypoi
 from .offset_passes import Pass, covered_faces
 
 PLANNERS = ("hierarchical", "raster")
-PASS_SPEEDS = ("area", "constant")
+PASS_SPEEDS = ("film", "area", "constant")
 
 
 @dataclass(frozen=True)
@@ -131,12 +132,37 @@ class PlanConfig(ConfigTable):
         "min": 1, "max": 100000, "doc": "at most this many path cells per topological cell"})
     pass_speed: str | None = field(default=None, metadata={
         "choices": PASS_SPEEDS,
-        "doc": "area: each pass moves faster by the share of its cell it does not own, so a cell gets the "
-               "paint of its area; constant: every pass at speed_m_s",
-        "computed": "area for the hierarchical planner, constant for the raster"})
+        "doc": "film: the speed along every pass is optimised against the film on the paint target (a sparse "
+               "QP over a spline of the dwell, within the speed range and the acceleration limit; "
+               "pass_modifiers.film_speeds), starting from the area speeds; area: each pass moves faster by "
+               "the share of its cell it does not own, so a cell gets the paint of its area; constant: every "
+               "pass at speed_m_s",
+        "computed": "film for both planners"})
     max_speed_m_s: float = field(default=1.5, metadata={
         "gt": 0.0, "max": 10.0, "unit": "m/s",
         "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})
+    min_speed_m_s: float = field(default=0.6, metadata={
+        "gt": 0.0, "max": 10.0, "unit": "m/s",
+        "doc": "slowest the film speeds may paint a pass (the bottom of the 0.6-1.5 m/s TCP speeds of robot "
+               "bells)"})
+    max_tcp_acceleration_m_s2: float = field(default=2.0, metadata={
+        "gt": 0.0, "max": 100.0, "unit": "m/s^2",
+        "doc": "the film speeds change the bell's speed along a pass with at most this tangential "
+               "acceleration (half the 4 m/s^2 of the booth's rail axis, the rest left for the path's "
+               "curvature)"})
+    speed_knot_m: float | None = field(default=None, metadata={
+        "gt": 0.0, "max": 5.0, "unit": "m", "doc": "knot spacing of the film speeds' dwell spline along passes",
+        "computed": "one spacing"})
+    film_min_flow_fraction: float = field(default=0.5, metadata={
+        "gt": 0.0, "max": 1.0,
+        "doc": "where even the top speed lays too much film (passes crowding at seams and fill passes), the film "
+               "speeds lower the flow along the pass down to this fraction of the [spray] flow (brush changes "
+               "along the path; 0.5 of 300 cm^3/min stays above the bell's 100 cm^3/min floor, [robot] "
+               "bell_flow_min_cm3_min, with room for the replay's flow scaling); 1: speed only"})
+    film_sample_m: float = field(default=0.02, metadata={
+        "min": 0.005, "max": 0.1, "unit": "m",
+        "doc": "the film speeds fit the film at samples of the paint target this far apart (the film varies "
+               "on the scale of the spray pattern, so the cost does not grow with mesh resolution)"})
     path_smoothing_m: float = field(default=0.02, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "the tool path along each pass is smoothed with a Gaussian of this standard deviation over "
@@ -159,6 +185,8 @@ class PlanResult:
     start_curves : per path cell its start curve (hierarchical only)
     stats : totals (waypoints, duration, air moves, unclear air moves, shortened overshoots, ...)
     modifiers : what each pass modifier did, by name (``pass_modifiers``)
+    timings : wall time of the planner and of each modifier, seconds (not in plan.json: a run's
+        files do not depend on the machine's speed)
     """
 
     trajectory: Trajectory
@@ -170,6 +198,7 @@ class PlanResult:
     start_curves: tuple[np.ndarray, ...] = ()
     stats: Mapping[str, Any] = field(default_factory=dict)
     modifiers: Mapping[str, Any] = field(default_factory=dict)
+    timings: Mapping[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The content of ``plan.json``."""
@@ -229,8 +258,13 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "speed_reference": config.speed_reference,
         "turn_max_m": float(config.turn_max_m if config.turn_max_m else 2 * spacing + 2 * config.overshoot_m),
         "max_cells_per_cell": int(config.max_cells_per_cell),
-        "pass_speed": config.pass_speed or ("constant" if config.planner == "raster" else "area"),
+        "pass_speed": config.pass_speed or "film",
         "max_speed_m_s": float(config.max_speed_m_s),
+        "min_speed_m_s": float(config.min_speed_m_s),
+        "max_tcp_acceleration_m_s2": float(config.max_tcp_acceleration_m_s2),
+        "speed_knot_m": float(config.speed_knot_m if config.speed_knot_m else spacing),
+        "film_sample_m": float(config.film_sample_m),
+        "film_min_flow_fraction": float(config.film_min_flow_fraction),
         "path_smoothing_m": float(config.path_smoothing_m),
         "source": source,
     }
@@ -239,6 +273,9 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
     pc = path_config if isinstance(path_config, PathConfig) else PathConfig.from_mapping(path_config)
     tol = float(tolerance_fraction) if tolerance_fraction is not None else FilmTarget().tolerance_fraction
     p.update(resolve_path_options(pc, sc, spacing_m=float(spacing), tolerance_fraction=tol))
+    p["target_thickness_um"] = (float(target_thickness_um) if target_thickness_um is not None
+                                else FilmTarget().target_thickness_um)
+    p["tolerance_fraction"] = tol
     p.update(extra)
     return p
 
@@ -356,6 +393,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     from ..paint.spray_profiles import SprayConfig
     from .pass_modifiers import PassContext, apply_modifiers, modifier_chain
 
+    t_start = time.perf_counter()
     spray = spray_config if spray_config is not None else SprayConfig()
     p = resolve_parameters(config, spray, target_thickness_um, path_config, tolerance_fraction)
     start_curves: tuple[np.ndarray, ...] = ()
@@ -398,7 +436,9 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     if not passes:
         raise InputError("the planner found no passes on this surface")
     ctx = PassContext(surface, cover_surface, cover_labels, p, spray, target_faces=target_faces)
-    passes = apply_modifiers(modifier_chain(p), passes, ctx)
+    timings: dict[str, float] = {"planner": time.perf_counter() - t_start}
+    passes = apply_modifiers(modifier_chain(p), passes, ctx, timings)
+    t_link = time.perf_counter()
     wp, painted_cells, cell_counts, stats = _link(surface, passes, cell_ids, p)
     time_s = times_for(wp.W, wp.seg_speed, wp.seg_exact)
     pass_id, painted = _painting_order(wp, passes)
@@ -436,4 +476,4 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     stats.update(cycle_bound(surface.area, p["spacing_m"], p["speed_m_s"], traj.duration_s))
     return PlanResult(trajectory=traj, segmentation=seg_out, passes=tuple(painted), cells=tuple(cells_out),
                       parameters=p, planner=config.planner, start_curves=tuple(start_curves), stats=stats,
-                      modifiers=ctx.report)
+                      modifiers=ctx.report, timings=dict(timings, linking=time.perf_counter() - t_link))

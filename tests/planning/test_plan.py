@@ -110,7 +110,7 @@ def test_plane_with_oblique_passes_is_covered_and_straight(rigid_motion):
 # ------------------------------------------------------------------ cap
 def _cap_plan(cap, smoothing_m):
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
-    return plan(cap, seg, PlanConfig(spacing_m=0.04, speed_m_s=SPEED, overshoot_m=0.06,
+    return plan(cap, seg, PlanConfig(spacing_m=0.04, speed_m_s=SPEED, overshoot_m=0.06, pass_speed="area",
                                      geodesic_curvature_limit_per_m=2.0, path_smoothing_m=smoothing_m))
 
 
@@ -266,7 +266,7 @@ def test_plan_json_lists_parameters_cells_and_passes(cap_plan):
 # ------------------------------------------------------------------ raster and errors
 @pytest.mark.parametrize("smoothing_m", [0.02, 0.0])
 def test_raster_planner_on_the_cap(cap, smoothing_m):
-    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED,
+    r = plan(cap, None, PlanConfig(planner="raster", spacing_m=0.05, speed_m_s=SPEED, pass_speed="constant",
                                    path_smoothing_m=smoothing_m))
     assert r.segmentation is None and r.planner == "raster"
     a = np.array(r.parameters["raster_axis"])
@@ -308,7 +308,7 @@ def test_extruded_hole_passes_run_along_the_extrusion():
 
 def test_tool_speed_reference_keeps_the_bell_speed(cap):
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
-    r = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, overshoot_m=0.06,
+    r = plan(cap, seg, PlanConfig(spacing_m=0.08, speed_m_s=SPEED, overshoot_m=0.06, pass_speed="area",
                                   geodesic_curvature_limit_per_m=2.0, speed_reference="tool"))
     tr = r.trajectory
     seg_speed = tr.segment_lengths_m / np.diff(tr.time_s)

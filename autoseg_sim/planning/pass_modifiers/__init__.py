@@ -10,6 +10,8 @@ changes the passes it is given).  One module per modifier:
 ``free_edges.FreeEdgeExtension``   paint past the free edges of the body
 ``area_speeds.AreaSpeeds``         each pass faster by its area share (``[plan] pass_speed = "area"``),
                                    shared across the seams between cells (``[path] seams``)
+``film_speeds.FilmSpeeds``         the speed along every pass optimised against the film
+                                   (``pass_speed = "film"``, after the area speeds)
 
 ``modifier_chain(parameters)`` builds the chain the resolved ``[plan]`` and
 ``[path]`` parameters (``plan.resolve_parameters``) ask for; ``apply_modifiers`` runs it and collects what each
@@ -78,24 +80,34 @@ class PassContext:
 
 
 def modifier_chain(parameters: Mapping[str, Any]) -> list[PassModifier]:
-    """The modifiers the resolved parameters ask for, in order: free edges (``free_edges``), speeds
-    (``pass_speed = "area"``, across seams with ``seams``)."""
+    """The modifiers the resolved parameters ask for, in order: free edges (``free_edges``), area speeds
+    (``pass_speed = "area"`` or ``"film"``, across seams with ``seams``), film speeds (``"film"``)."""
     chain: list[PassModifier] = []
     if parameters.get("free_edges"):
         from .free_edges import FreeEdgeExtension
 
         chain.append(FreeEdgeExtension.from_parameters(parameters))
-    if parameters.get("pass_speed") == "area":
+    if parameters.get("pass_speed") in ("area", "film"):
         from .area_speeds import AreaSpeeds
 
         chain.append(AreaSpeeds.from_parameters(parameters))
+    if parameters.get("pass_speed") == "film":
+        from .film_speeds import FilmSpeeds
+
+        chain.append(FilmSpeeds.from_parameters(parameters))
     return chain
 
 
-def apply_modifiers(chain: Sequence[PassModifier], passes: Sequence[Pass], context: PassContext) -> list[Pass]:
+def apply_modifiers(chain: Sequence[PassModifier], passes: Sequence[Pass], context: PassContext,
+                    timings: dict[str, float] | None = None) -> list[Pass]:
     """Run the chain in order; returns the final passes (the modifiers' records are in
-    ``context.report``)."""
+    ``context.report``; each modifier's wall time in seconds in ``timings`` when given)."""
+    import time
+
     out = list(passes)
     for m in chain:
+        t0 = time.perf_counter()
         out = list(m.modify(out, context))
+        if timings is not None:
+            timings[m.name] = time.perf_counter() - t0
     return out

@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from autoseg_sim.errors import InputError
+from autoseg_sim.planning.dwell_qp import relative_objective, solve_dwell
+
+
+def test_an_unconstrained_exact_fit_is_found():
+    rng = np.random.default_rng(1)
+    A = sp.random(200, 20, density=0.3, random_state=2, format="csr") + sp.identity(200, format="csr")[:, :20]
+    x_true = rng.uniform(0.7, 1.3, 20)
+    t = A @ x_true
+    ok = t > 0
+    s = solve_dwell(A[ok], t[ok], np.ones(ok.sum()), np.full(20, 0.1), np.full(20, 10.0), np.ones(20),
+                    np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), regularisation=0.0)
+    np.testing.assert_allclose(s.x, x_true, atol=1e-3)
+    assert s.objective_after < 1e-8 < s.objective_before
+
+
+def test_bounds_and_pair_limits_hold():
+    rng = np.random.default_rng(4)
+    n = 30
+    A = sp.identity(n, format="csr")
+    t = rng.uniform(0.2, 3.0, n)                 # wants x = t: far outside the bounds and the rate limit
+    pi, pj = np.arange(n - 1), np.arange(1, n)
+    s = solve_dwell(A, t, np.ones(n), np.full(n, 0.5), np.full(n, 1.5), np.ones(n), pi, pj, np.full(n - 1, 0.1))
+    assert s.x.min() >= 0.5 and s.x.max() <= 1.5
+    assert np.abs(np.diff(s.x)).max() <= 0.1 + 1e-5
+    assert s.objective_after < s.objective_before == pytest.approx(relative_objective(A, t, np.ones(n), np.ones(n)))
+
+
+def test_rows_no_column_reaches_are_reported_not_fitted():
+    A = sp.csr_matrix(np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 2.0]]))
+    s = solve_dwell(A, np.ones(3), np.ones(3), np.zeros(2) + 0.1, np.full(2, 5.0), np.ones(2),
+                    np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), regularisation=0.0)
+    assert s.unreached_rows.tolist() == [1]
+    np.testing.assert_allclose(s.x, [1.0, 0.5], atol=1e-4)
+
+
+def test_bad_shapes_are_refused():
+    with pytest.raises(InputError):
+        solve_dwell(sp.identity(2), np.ones(2), np.ones(2), np.full(2, 2.0), np.ones(2), np.ones(2),
+                    np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
