@@ -23,14 +23,28 @@ sweep generated here
 (passes along the body over the top and both sides, following the surface
 at the standoff by ray casting), labelled as such.
 
+On the same stretch it times the PyBullet way of building a film
+(``autoseg_sim.sim.raytest_film.RaytestFilm``: one ``rayTestBatch`` ray per
+step and vertex the spray reaches, as the PyBullet spray-painting simulators
+do) and records its seconds, rays cast, rays and vertex-samples per second,
+the speed-up of the culled build over it and the largest film difference
+relative to the largest film.  It is cast in chunks of steps; when it has
+taken more than ``--pybullet-budget-s`` it stops, and the comparison is made
+on the sub-stretch of the steps done (``pybullet.sub_stretch`` in the JSON),
+the culled build timed again on exactly those steps.
+
 It also times ``paint_target(surface, "visible")`` on the same surface.
+
+Exit codes: 0 written, 2 bad arguments.
 
 Usage: scripts/bench_deposition.py [--out bench_out/deposition.json] [--trajectory FILE]
                                    [--resolution R] [--plan-resolution R] [--sweep] [--stretch-steps N]
+                                   [--pybullet-budget-s S] [--pybullet-threads T]
 """
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import sys
 import time
@@ -39,6 +53,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
 
 from autoseg_sim.atomic_io import write_json  # noqa: E402
 from autoseg_sim.geometry.surface import Surface  # noqa: E402
@@ -163,18 +180,113 @@ def get_trajectory(args, surface: Surface, spray: SprayConfig) -> tuple[Trajecto
                   f"speed {u.speed_m_s:.3f} m/s); {note}")
 
 
+def _g(x) -> str:
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return v
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def pybullet_film(surface: Surface, spray: SprayConfig, part, culled_film_m, culled_time_s: float, culled_rays: int,
+                  solver: DepositionSolver, budget_s: float, threads: int, chunk: int = 10) -> dict:
+    """Time the PyBullet way (``RaytestFilm``) on the exposures ``part``, in chunks of ``chunk`` steps,
+    stopping after ``budget_s``; compare it with the culled build on the steps done."""
+    from autoseg_sim.sim.collisions import MAX_IN_MEMORY_VERTICES
+    from autoseg_sim.sim.raytest_film import RaytestFilm
+
+    t0 = time.perf_counter()
+    rt = RaytestFilm(surface, spray, tolerance_m=solver.occlusion_gap_m, num_threads=threads)
+    t_setup = time.perf_counter() - t0
+    try:
+        film = np.zeros(surface.n_vertices)
+        done = 0
+        t0 = time.perf_counter()
+        while done < len(part):
+            b = min(done + chunk, len(part))
+            film += rt.film_m(part.slice(done, b))
+            done = b
+            if time.perf_counter() - t0 > budget_s:
+                break
+        t_pb = time.perf_counter() - t0
+        rays, ray_s = rt.rays_cast, rt.ray_seconds
+    finally:
+        rt.close()
+    sub = done < len(part)
+    if sub:  # the culled build again, on exactly the steps done
+        t0 = time.perf_counter()
+        culled_film_m, _, culled_rays = solver.film_m(part.slice(0, done))
+        culled_time_s = time.perf_counter() - t0
+    scale = float(np.abs(culled_film_m).max())
+    diff = np.abs(film - culled_film_m)
+    n = surface.n_vertices
+    return {
+        "method": ("autoseg_sim.sim.raytest_film.RaytestFilm: per step the rate on every vertex (numpy), "
+                   "one rayTestBatch ray bell -> vertex for each vertex with a positive rate"),
+        "steps": done,
+        "sub_stretch": sub,
+        "budget_s": budget_s,
+        "num_threads": threads,
+        "body_via_obj_file": n > MAX_IN_MEMORY_VERTICES,
+        "setup_s": t_setup,
+        "time_s": t_pb,
+        "ray_time_s": ray_s,
+        "rays": rays,
+        "rays_per_s": rays / ray_s if ray_s > 0 else None,
+        "vertex_samples": n * done,
+        "vertex_samples_per_s": n * done / t_pb if t_pb > 0 else None,
+        "culled_time_s": culled_time_s,
+        "culled_occlusion_rays": culled_rays,
+        "culled_vertex_samples_per_s": n * done / culled_time_s if culled_time_s > 0 else None,
+        "speedup_culled_over_pybullet": t_pb / culled_time_s if culled_time_s > 0 else None,
+        "max_abs_diff_relative": float(diff.max() / scale) if scale > 0 else 0.0,
+        "vertices_differing_1e-9": int(np.count_nonzero(diff > 1e-9 * scale)),
+        "painted_vertices": int(np.count_nonzero(film)),
+        "painted_vertices_culled": int(np.count_nonzero(culled_film_m)),
+    }
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser_from_doc("bench_deposition.py", __doc__)
     ap.add_argument("--out", default="bench_out/deposition.json", help="JSON file to write")
     ap.add_argument("--trajectory", default=None, help="trajectory.npz to integrate (default: plan or sweep)")
-    ap.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION,
+    ap.add_argument("--resolution", type=positive_length, default=DEFAULT_RESOLUTION,
                     help=f"focus target edge length in metres (default {DEFAULT_RESOLUTION}: ~200k vertices)")
-    ap.add_argument("--plan-resolution", type=float, default=0.03,
+    ap.add_argument("--plan-resolution", type=positive_length, default=0.03,
                     help="edge length of the coarse focus mesh the planner runs on (default 0.03)")
     ap.add_argument("--sweep", action="store_true", help="use the generated sweep even when the planner exists")
-    ap.add_argument("--stretch-steps", type=int, default=120,
-                    help="sub-steps of the stretch evaluated both culled and dense (default 120)")
+    ap.add_argument("--stretch-steps", type=_positive_int, default=120,
+                    help="sub-steps of the stretch evaluated culled, dense and the PyBullet way (default 120)")
+    ap.add_argument("--pybullet-budget-s", type=_positive_float, default=60.0, metavar="S",
+                    help="stop the PyBullet way after this many seconds and compare on the steps done (default 60)")
+    ap.add_argument("--pybullet-threads", type=_non_negative_int, default=0, metavar="T",
+                    help="rayTestBatch numThreads (default 0: Bullet decides; 1 = one core)")
     args = ap.parse_args(argv)
 
     spray = SprayConfig()
@@ -209,6 +321,9 @@ def main(argv=None) -> int:
     t_d = time.perf_counter() - t0
     scale = float(np.abs(film_d).max())
     rel = float(np.abs(film_c - film_d).max() / scale) if scale > 0 else 0.0
+
+    pyb = pybullet_film(surface, spray, part, film_c, t_c, rays_c, solver, args.pybullet_budget_s,
+                        args.pybullet_threads)
 
     from autoseg_sim.paint.paint_target import paint_target
 
@@ -260,6 +375,7 @@ def main(argv=None) -> int:
             "equal_to_1e-9": bool(rel <= 1e-9),
             "speedup_at_least_20": bool(t_c > 0 and t_d / t_c >= 20),
         },
+        "pybullet": pyb,
     }
     write_json(args.out, report)
     s = report["stretch"]
@@ -269,6 +385,10 @@ def main(argv=None) -> int:
           f"(occlusion on, {f['candidate_pairs_per_step']:.0f} candidates/step), TE {te:.3f}")
     print(f"stretch of {k} steps: culled {t_c:.3f} s, dense {t_d:.3f} s, speed-up {s['speedup']:.1f}x, "
           f"max diff {rel:.2e} relative")
+    print(f"PyBullet way on {pyb['steps']} of those steps{' (sub-stretch)' if pyb['sub_stretch'] else ''}: "
+          f"{pyb['time_s']:.2f} s, {pyb['rays']} rays at {_g(pyb['rays_per_s'])} rays/s, "
+          f"{_g(pyb['vertex_samples_per_s'])} vertex-samples/s; culled {pyb['culled_time_s']:.3f} s, "
+          f"speed-up {_g(pyb['speedup_culled_over_pybullet'])}x, max diff {pyb['max_abs_diff_relative']:.2e} relative")
     print(f"wrote {args.out}")
     return 0
 

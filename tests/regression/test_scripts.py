@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-SCRIPTS = ("run_paper_scenes.py", "compare_planners.py", "regenerate_baselines.py", "bench_pipeline.py")
+SCRIPTS = ("run_paper_scenes.py", "compare_planners.py", "regenerate_baselines.py", "bench_pipeline.py",
+           "bench_deposition.py")
 
 
 def _run(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -34,6 +35,10 @@ def test_help(script):
     ("bench_pipeline.py", ["--resolutions", "0"]),
     ("bench_pipeline.py", ["--scene", "no_such_scene"]),
     ("bench_pipeline.py", ["--config", "no_such_config.toml"]),
+    ("bench_deposition.py", ["--resolution", "0"]),
+    ("bench_deposition.py", ["--stretch-steps", "0"]),
+    ("bench_deposition.py", ["--pybullet-budget-s", "nan"]),
+    ("bench_deposition.py", ["--pybullet-threads", "-1"]),
 ])
 def test_bad_arguments_exit_2_with_one_line(script, args):
     r = _run(script, *args)
