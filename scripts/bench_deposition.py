@@ -215,9 +215,12 @@ def _positive_float(text: str) -> float:
 
 
 def pybullet_film(surface: Surface, spray: SprayConfig, part, culled_film_m, culled_time_s: float, culled_rays: int,
-                  solver: DepositionSolver, budget_s: float, threads: int, chunk: int = 10) -> dict:
+                  solver: DepositionSolver, solver_setup_s: float, budget_s: float, threads: int,
+                  chunk: int = 10) -> dict:
     """Time the PyBullet way (``RaytestFilm``) on the exposures ``part``, in chunks of ``chunk`` steps,
-    stopping after ``budget_s``; compare it with the culled build on the steps done."""
+    stopping after ``budget_s``; compare it with the culled build on the steps done.  The speed-up
+    compares the film builds; ``speedup_with_setup`` adds each one's set-up (PyBullet client and body,
+    ``DepositionSolver``)."""
     from autoseg_sim.sim.collisions import MAX_IN_MEMORY_VERTICES
     from autoseg_sim.sim.raytest_film import RaytestFilm
 
@@ -265,6 +268,7 @@ def pybullet_film(surface: Surface, spray: SprayConfig, part, culled_film_m, cul
         "culled_occlusion_rays": culled_rays,
         "culled_vertex_samples_per_s": n * done / culled_time_s if culled_time_s > 0 else None,
         "speedup_culled_over_pybullet": t_pb / culled_time_s if culled_time_s > 0 else None,
+        "speedup_with_setup": (t_setup + t_pb) / (solver_setup_s + culled_time_s),
         "max_abs_diff_relative": float(diff.max() / scale) if scale > 0 else 0.0,
         "vertices_differing_1e-9": int(np.count_nonzero(diff > 1e-9 * scale)),
         "painted_vertices": int(np.count_nonzero(film)),
@@ -322,7 +326,7 @@ def main(argv=None) -> int:
     scale = float(np.abs(film_d).max())
     rel = float(np.abs(film_c - film_d).max() / scale) if scale > 0 else 0.0
 
-    pyb = pybullet_film(surface, spray, part, film_c, t_c, rays_c, solver, args.pybullet_budget_s,
+    pyb = pybullet_film(surface, spray, part, film_c, t_c, rays_c, solver, t_setup, args.pybullet_budget_s,
                         args.pybullet_threads)
 
     from autoseg_sim.paint.paint_target import paint_target

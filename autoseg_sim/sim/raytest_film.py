@@ -31,7 +31,20 @@ vertices the spray cannot reach other than the dense numpy test.  Measured on
 the 2-core machine this project is benchmarked on: PyBullet's ``rayTestBatch``
 0.11M rays/s against Open3D's (Embree) 1.8M occlusion segments/s at 1M triangles
 (``autoseg_sim/paint/raycast.py``); ``scripts/bench_deposition.py`` measures
-both ways of building the film on the same stretch of a trajectory.
+both ways of building the film on the same stretch of a trajectory.  There, on
+``focus`` at 207k vertices (120 steps of a planned trajectory, 372 321 rays,
+the machine shared with other jobs, load average ~9): 8.8 s, of which 7.0 s in
+``rayTestBatch`` and its list conversions (53k rays/s; ``numThreads`` 0, 1 or 2
+within 5 % of each other, ~70k rays/s), against 0.47 s for ``deposit``'s
+culled build of the same steps (18.8 times faster).
+
+Where the two films differ: rays that graze the surface.  In that run 4 of
+the 372 321 pairs were judged differently, all with the ray within 0.3 deg of
+the vertex's tangent plane: Open3D's occlusion query reports the segment
+blocked (its closest hit, on a neighbouring face, lies 0.01-0.13 mm before the
+vertex) and Bullet misses or hits the vertex itself (painted);
+their rate is nearly 0 (it scales with that cosine), so the largest film
+difference was 4.8e-7 of the largest film.
 
 ``rayTestBatch`` refuses more than ``pybullet.MAX_RAY_INTERSECTION_BATCH_SIZE``
 rays per call (16384 in PyBullet 3.2) and, given exactly that many, silently

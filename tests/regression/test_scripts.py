@@ -92,3 +92,20 @@ def test_bench_pipeline_writes_stage_times(tmp_path):
     # the peak memory so far never decreases from one stage to the next
     peaks = [run["peak_rss_mb_after"][s] for s in run["stage_order"]]
     assert peaks == sorted(peaks) and peaks[-1] <= run["peak_rss_mb"] + 1e-6
+
+
+@pytest.mark.slow
+def test_bench_deposition_times_the_pybullet_way(tmp_path):
+    out = tmp_path / "dep.json"
+    r = _run("bench_deposition.py", "--out", str(out), "--resolution", "0.06", "--plan-resolution", "0.08",
+             "--stretch-steps", "20")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    pyb, stretch, n = doc["pybullet"], doc["stretch"], doc["surface"]["vertices"]
+    assert pyb["steps"] == stretch["steps"] == 20 and not pyb["sub_stretch"]
+    # one ray per pair with a positive rate: exactly the pairs the culled build tests for occlusion
+    assert pyb["rays"] == pyb["culled_occlusion_rays"] == stretch["occlusion_rays_culled"] > 0
+    assert pyb["vertex_samples"] == n * 20 and pyb["time_s"] > 0 and pyb["culled_time_s"] > 0
+    # the same film up to rays grazing the surface (their rate is nearly 0)
+    assert pyb["max_abs_diff_relative"] < 1e-5 and pyb["painted_vertices"] > 0
+    assert "PyBullet way on 20 of those steps" in r.stdout
