@@ -32,11 +32,12 @@ the 2-core machine this project is benchmarked on: PyBullet's ``rayTestBatch``
 0.11M rays/s against Open3D's (Embree) 1.8M occlusion segments/s at 1M triangles
 (``autoseg_sim/paint/raycast.py``); ``scripts/bench_deposition.py`` measures
 both ways of building the film on the same stretch of a trajectory.  There, on
-``focus`` at 207k vertices (120 steps of a planned trajectory, 372 321 rays,
-the machine shared with other jobs, load average ~9): 8.8 s, of which 7.0 s in
-``rayTestBatch`` and its list conversions (53k rays/s; ``numThreads`` 0, 1 or 2
-within 5 % of each other, ~70k rays/s), against 0.47 s for ``deposit``'s
-culled build of the same steps (18.8 times faster).
+``focus`` at 207k vertices, 409k triangles (120 steps of a planned trajectory,
+372 321 rays; 2 cores shared with other jobs, load average ~6): 2.5 s, of which
+2.0 s in ``rayTestBatch`` and its list conversions (0.19M rays/s; with
+``numThreads=1`` 0.14M rays/s, 3.3 s), against 0.16 s for ``deposit``'s culled
+build of the same steps: 15 times faster (21 against one Bullet thread).  Under
+heavier load (~9) it was 8.8 s against 0.47 s (19 times).
 
 Where the two films differ: rays that graze the surface.  In that run 4 of
 the 372 321 pairs were judged differently, all with the ray within 0.3 deg of
