@@ -51,6 +51,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry.surface import Surface
 from .offset_passes import Pass
+from .surface_speed import surface_speed_ratio
 from .tool_poses import pass_tool_frames
 
 #: Turning rate used to time pure re-orientations (rad/s).
@@ -250,6 +251,8 @@ class LinkOptions:
     turn_samples: int = 9
     speed_reference: str = "surface"
     smoothing_m: float = 0.0  # Gaussian smoothing of the tool path along each pass (tool_poses.smooth_pass)
+    axis_smoothing_m: float | None = None  # of the spray axis (tool_poses.pass_tool_frames; None: smoothing_m)
+    speed_smoothing_m: float = 0.0  # window of the surface speed ratio (surface_speed.surface_speed_ratio)
 
 
 def order_passes(passes: list[Pass], start: np.ndarray | None = None) -> list[tuple[int, bool]]:
@@ -331,22 +334,20 @@ class CellLinker:
         """Bell speed of each pass segment: constant (``speed_reference = "tool"``), or such that the
         pass point on the surface, i.e. the centre of the spray pattern, moves at ``speed_m_s``
         (``"surface"``): on a convex panel the bell, further from the centre of curvature, moves
-        faster by (R + standoff) / R, so the film per pass is the same as on a plane.  Both times
-        the pass's ``speed_factor`` (``factor``)."""
+        faster by (R + standoff) / R, so the film per pass is the same as on a plane; the ratio is
+        taken over ``speed_smoothing_m`` (``surface_speed``).  Both times the pass's
+        ``speed_factor`` (``factor``)."""
         v0 = self.o.speed_m_s * float(factor)
         v = np.full(len(W) - 1, v0)
         if self.o.speed_reference == "tool" or len(W) < 2:
             return v
-        ls = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        lb = np.linalg.norm(np.diff(W[:, :3, 3], axis=0), axis=1)
-        ok = ls > 1e-12
-        v[ok] = v0 * lb[ok] / ls[ok]
-        return v
+        return v0 * surface_speed_ratio(points, W[:, :3, 3], self.o.speed_smoothing_m)
 
     def pass_waypoints(self, p: Pass, pass_id: int) -> Waypoints:
         """Waypoints of one pass in its point order: overshoot in, the pass, overshoot out."""
         o = self.o
-        P, N, W = pass_tool_frames(p.points, p.normals, p.reference_tangents, p.closed, o.standoff_m, o.smoothing_m)
+        P, N, W = pass_tool_frames(p.points, p.normals, p.reference_tangents, p.closed, o.standoff_m, o.smoothing_m,
+                                   o.axis_smoothing_m)
         flow = p.segment_flow()
         if p.closed:
             W = np.concatenate([W, W[:1]])

@@ -137,10 +137,22 @@ class PlanConfig(ConfigTable):
     max_speed_m_s: float = field(default=1.5, metadata={
         "gt": 0.0, "max": 10.0, "unit": "m/s",
         "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})
-    path_smoothing_m: float = field(default=0.02, metadata={
+    path_smoothing_m: float = field(default=0.06, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "the tool path along each pass is smoothed with a Gaussian of this standard deviation over "
                "its arc length (0: off): iso-lines on a mesh carry mesh-scale kinks that slow a robot down"})
+    axis_smoothing_m: float | None = field(default=None, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m",
+        "doc": "the surface normals along each pass, which set the spray axis and the bell's offset from the "
+               "surface, are smoothed with a Gaussian of this standard deviation (the standoff amplifies "
+               "their noise into kinks of the bell path and turns of the wrist)",
+        "computed": "2 x path_smoothing_m"})
+    speed_smoothing_m: float = field(default=0.05, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m",
+        "doc": "speed_reference surface: the bell's speed over the pattern centre's is the ratio of their path "
+               "lengths within a Gaussian window of this standard deviation along the pass, each pass taking "
+               "the time of its surface length at the nominal speed (0: segment by segment, which jitters "
+               "with the normals)"})
 
 
 @dataclass(frozen=True)
@@ -232,6 +244,9 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "pass_speed": config.pass_speed or ("constant" if config.planner == "raster" else "area"),
         "max_speed_m_s": float(config.max_speed_m_s),
         "path_smoothing_m": float(config.path_smoothing_m),
+        "axis_smoothing_m": float(config.axis_smoothing_m if config.axis_smoothing_m is not None
+                                  else 2.0 * config.path_smoothing_m),
+        "speed_smoothing_m": float(config.speed_smoothing_m),
         "source": source,
     }
     from .path_config import PathConfig, resolve_path_options
@@ -249,7 +264,8 @@ def _link(surface: Surface, passes: list[Pass], cell_ids: list[int], p: Mapping[
     air = AirMover(checker, p["retract_m"], p["air_speed_m_s"])
     opts = LinkOptions(standoff_m=p["standoff_m"], speed_m_s=p["speed_m_s"], overshoot_m=p["overshoot_m"],
                        turn_max_m=p["turn_max_m"], clearance_m=p["clearance_m"],
-                       speed_reference=p["speed_reference"], smoothing_m=p["path_smoothing_m"])
+                       speed_reference=p["speed_reference"], smoothing_m=p["path_smoothing_m"],
+                       axis_smoothing_m=p["axis_smoothing_m"], speed_smoothing_m=p["speed_smoothing_m"])
     linker = CellLinker(opts, checker, air)
     seqs: list[Waypoints] = []
     counts: list[dict] = []

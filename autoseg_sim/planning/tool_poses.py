@@ -95,15 +95,19 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
     at most points, over ten at some), and a robot following them at paint speed must slow down at
     each kink (joint accelerations), which is what thickens the film.  Points and normals are
     averaged with the same Gaussian weights over the arc length (points within 4 sigma); closed
-    polylines wrap around.  Open ones are padded at each end by reflection about the end: odd for
-    the points (``2 p_end - p``, a linear continuation: a straight pass stays straight and its end
-    points stay put), even for the normals (``n``: the spray axis stops turning at the pass end, so
-    it runs smoothly into the overshoot, which keeps the end orientation; a spray axis still
-    turning at the end makes the wrist stop dead there).  Within 4 sigma of an end the axis
-    therefore lags the surface normal by up to about 0.8 k sigma (k the normal curvature along the
-    pass: 1.8 degrees at k = 2 1/m, sigma 2 cm); elsewhere it is the smoothed normal.  On a surface
-    of normal curvature k the smoothed points lie about k sigma^2 / 2 inside the surface (0.4 mm
-    at k = 2 1/m, sigma 2 cm).
+    polylines wrap around.  On open ones the average is a local *linear* fit (Gaussian-weighted
+    least squares of a straight line in the arc length, its value at the point): in the interior,
+    where the neighbours lie evenly on both sides, that is the plain weighted average; within
+    4 sigma of an end, where they lie on one side, it follows the trend instead of lagging it, so a
+    straight pass stays straight, the spray axis follows the surface normal to the end (within
+    about k sigma^2 dk/ds, second order; an end that is held or reflected lags it by about
+    0.8 k sigma, k the normal curvature along the pass: 7 degrees at k = 2 1/m, sigma 8 cm), and a
+    hook in the last points (iso-lines clipped at a cell border turn by 30-60 degrees in their last
+    two or three 1.5 cm steps on focus) is straightened rather than pinned.  The spray axis keeps
+    turning up to the pass end, where the overshoot keeps the end orientation: the robots' time
+    scaling takes that stop on the overshoot, which is not held (``sim.time_scaling``).  On a
+    surface of normal curvature k the smoothed points lie about k sigma^2 / 2 inside the surface
+    (0.4 mm at k = 2 1/m, sigma 2 cm).
 
     Parameters
     ----------
@@ -120,8 +124,11 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
     >>> s = np.linspace(0.0, 1.0, 101)
     >>> zig = np.c_[s, 0.002 * (-1.0) ** np.arange(101), np.zeros(101)]  # 2 mm zig-zag
     >>> P, N = smooth_pass(zig, np.tile([0.0, 0, 1], (101, 1)), 0.02)
-    >>> bool(np.abs(P[10:-10, 1]).max() < 1e-4), bool(np.allclose(P[0], zig[0], atol=1e-12))
+    >>> bool(np.abs(P[10:-10, 1]).max() < 1e-4), bool(np.abs(P[:, 0] - s).max() < 1e-9)
     (True, True)
+    >>> line = np.c_[s, 0.5 * s, np.zeros(101)]                               # straight: kept
+    >>> bool(np.allclose(smooth_pass(line, np.tile([0.0, 0, 1], (101, 1)), 0.05)[0], line))
+    True
     """
     P = np.array(points, dtype=np.float64)
     N = np.array(normals, dtype=np.float64)
@@ -146,11 +153,7 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
         PP = np.tile(P, (len(shifts), 1))
         NN = np.tile(N, (len(shifts), 1))
     else:
-        a = np.flatnonzero((s > 0) & (s <= reach))[::-1]
-        b = np.flatnonzero((s < s[-1]) & (s >= s[-1] - reach))[::-1]
-        S = np.concatenate([-s[a], s, 2 * s[-1] - s[b]])
-        PP = np.concatenate([2 * P[0] - P[a], P, 2 * P[-1] - P[b]])
-        NN = np.concatenate([N[a], N, N[b]])
+        S, PP, NN = s, P, N
     lo = np.searchsorted(S, s - reach, side="left")
     hi = np.searchsorted(S, s + reach, side="right")
     outP = np.empty_like(P)
@@ -160,7 +163,14 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
         j0, j1 = int(lo[i0:i1].min()), int(hi[i0:i1].max())
         d = S[None, j0:j1] - s[i0:i1, None]
         w = np.exp(-0.5 * (d / sigma) ** 2) * (np.abs(d) <= reach)
-        w /= w.sum(axis=1, keepdims=True)
+        if not closed:  # local linear fit: weights w (S2 - d S1) / (S0 S2 - S1^2)
+            S0, S1, S2 = w.sum(axis=1), (w * d).sum(axis=1), (w * d * d).sum(axis=1)
+            det = S0 * S2 - S1 * S1
+            ok = det > 1e-12 * np.maximum(S0 * S2, 1e-300)
+            lw = w * (S2[:, None] - d * S1[:, None]) / np.where(ok, det, 1.0)[:, None]
+            w = np.where(ok[:, None], lw, w / S0[:, None])
+        else:
+            w /= w.sum(axis=1, keepdims=True)
         outP[i0:i1] = w @ PP[j0:j1]
         outN[i0:i1] = w @ NN[j0:j1]
     bad = np.linalg.norm(outN, axis=1) < 1e-9
@@ -169,10 +179,24 @@ def smooth_pass(points, normals, sigma_m: float, closed: bool = False) -> tuple[
 
 
 def pass_tool_frames(points, normals, reference_tangents, closed: bool, standoff_m: float,
-                     smoothing_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The bell poses along a pass, as the linking paints it: the pass smoothed along its arc length
-    (``smooth_pass``, ``smoothing_m``), then ``tool_frames`` at the standoff with the reference
-    tangents (central differences of the smoothed points when ``reference_tangents`` is None).
+                     smoothing_m: float = 0.0, axis_smoothing_m: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The bell poses along a pass, as the linking paints it: the pass points smoothed along its arc
+    length (``smooth_pass``, ``smoothing_m``), the normals, which give the spray axis and the bell's
+    offset from the surface, with ``axis_smoothing_m`` (default: ``smoothing_m``), then
+    ``tool_frames`` at the standoff with the reference tangents (central differences of the
+    smoothed points when ``reference_tangents`` is None).
+
+    The normals take the longer smoothing because the standoff amplifies their noise: a normal
+    that tilts by 0.5 degrees from one pass point to the next moves the bell 1.7 mm sideways
+    (0.2 m standoff), a kink of 6.7 degrees in a 1.5 cm segment; on the focus plan (1.5 cm point
+    steps, 0.2 m standoff, bell speeds from a 5 cm ``surface_speed``) the spray axis's angular
+    acceleration at p99 over sprayed waypoints was 95 rad/s^2 with both at 2 cm and 20 rad/s^2 with
+    the normals at 8 cm, the bell's normal acceleration 12.8 and 5.6 m/s^2
+    (``planning.trajectory_dynamics``).  The axis still passes
+    through the smoothed pass point (the bell is at ``P + standoff N``), so the centre of the spray
+    pattern stays on the pass; what the longer smoothing changes is the spray angle, by about
+    sigma^2 dk/ds where the normal curvature k changes along the pass (``smooth_pass``).
 
     Returns ``(smoothed points (k, 3), smoothed unit normals (k, 3), world_from_tool (k, 4, 4))``; one pose
     per pass point.
@@ -183,7 +207,13 @@ def pass_tool_frames(points, normals, reference_tangents, closed: bool, standoff
     >>> S, N, W = pass_tool_frames(P, np.tile([0.0, 0, 1], (11, 1)), None, False, 0.2, 0.02)
     >>> W.shape, bool(np.allclose(W[:, 2, 3], 0.2))
     ((11, 4, 4), True)
+    >>> bend = np.c_[np.zeros(11), np.sin(np.linspace(0, 1, 11)), np.cos(np.linspace(0, 1, 11))]  # normals
+    >>> _, N2, W2 = pass_tool_frames(P, bend, None, False, 0.2, 0.02, axis_smoothing_m=0.08)
+    >>> bool(np.allclose(W2[:, :3, 3], P + 0.2 * N2)), bool(np.allclose(N2, smooth_pass(P, bend, 0.08)[1]))
+    (True, True)
     """
     P, N = smooth_pass(points, normals, smoothing_m, closed)
+    if axis_smoothing_m is not None and axis_smoothing_m != smoothing_m:
+        N = smooth_pass(points, normals, axis_smoothing_m, closed)[1]
     T = reference_tangents if reference_tangents is not None else np.gradient(P, axis=0)
     return P, N, tool_frames(P, N, T, standoff_m)

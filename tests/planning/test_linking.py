@@ -46,3 +46,113 @@ def test_times_constant_speed_and_rotation_limit():
     t = times_for(W, np.array([1.0, 2.0, 1.0]))
     assert np.allclose(np.diff(t)[:2], [0.5, 0.5])
     assert np.diff(t)[2] == pytest.approx(0.5)  # a quarter turn at pi rad/s
+
+
+# ------------------------------------------------------------------ dynamics of planned passes
+from autoseg_sim.planning.linking import AirMover, CellLinker, LinkOptions  # noqa: E402
+from autoseg_sim.planning.offset_passes import Pass, reference_tangents  # noqa: E402
+from autoseg_sim.planning.trajectory_dynamics import bell_dynamics  # noqa: E402
+
+V0, H = 0.8, 0.2          # nominal surface speed (m/s), standoff (m)
+SIGMA_P, SIGMA_N, SIGMA_R = 0.06, 0.12, 0.05   # the [plan] smoothing defaults
+
+
+def _linker(speed_smoothing_m=SIGMA_R, smoothing_m=SIGMA_P, axis_smoothing_m=SIGMA_N):
+    o = LinkOptions(standoff_m=H, speed_m_s=V0, overshoot_m=0.1, turn_max_m=1.0, clearance_m=0.1,
+                    smoothing_m=smoothing_m, axis_smoothing_m=axis_smoothing_m, speed_smoothing_m=speed_smoothing_m)
+    return CellLinker(o, None, AirMover(None, 0.15, V0))
+
+
+def _pass(P, N):
+    L = float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum())
+    return Pass(points=P, normals=N, level_m=0.0, closed=False, length_m=L, mean_geodesic_curvature_per_m=0.0,
+                cell=0, reference_tangents=reference_tangents(P, N, False))
+
+
+def _planned_dynamics(p, linker=None):
+    wp = (linker or _linker()).pass_waypoints(p, 0)
+    t = times_for(wp.W, wp.seg_speed, wp.seg_exact)
+    return wp, t, bell_dynamics(t, wp.W[:, :3, 3], wp.W[:, :3, 2], wp.spray)
+
+
+def _uneven_line(rng, length, step, jitter):
+    s = np.arange(0.0, length + 1e-9, step)
+    s[1:-1] += rng.uniform(-jitter, jitter, len(s) - 2) * step
+    return s
+
+
+def test_straight_pass_over_a_plate_has_no_acceleration(rng):
+    # uneven point spacing (+-40 % of the 1.5 cm step) on a flat plate: the bell moves in a straight
+    # line at exactly the surface speed, so no acceleration of any kind on the sprayed waypoints
+    s = _uneven_line(rng, 1.2, 0.015, 0.4)
+    P = np.c_[s, 0.3 * s, np.zeros_like(s)]
+    N = np.tile([0.0, 0.0, 1.0], (len(s), 1))
+    wp, t, d = _planned_dynamics(_pass(P, N))
+    m = d.sprayed
+    assert m.sum() == len(s) - 2
+    assert np.abs(d.acceleration_m_s2[m]).max() < 1e-9
+    assert np.abs(d.axis_rate_rad_s[d.sprayed_segments]).max() < 1e-9
+    assert np.allclose(np.diff(wp.W[:, :3, 3], axis=0)[d.sprayed_segments] @ [0, 0, 1], 0.0)
+    assert t[np.flatnonzero(wp.spray)[-1]] - t[np.flatnonzero(wp.spray)[0]] == pytest.approx(s[-1] * np.hypot(1, 0.3) / V0)
+
+
+def test_pass_around_a_cylinder_is_centripetal_at_the_faster_bell_speed():
+    # a pass around a cylinder of radius R, the bell outside at R + standoff: the pattern centre moves
+    # at V0, the bell at V0 (R + H) / R, on a circle of radius R + H: centripetal acceleration
+    # V0^2 (R + H) / R^2, no tangential part; the spray axis turns at V0 / R without acceleration.
+    # (The smoothed points lie on a circle of radius R exp(-sigma^2 / 2 R^2), 0.7 % smaller.)
+    R = 0.5
+    th = np.arange(0.0, 4.0, 0.015 / R)
+    P = R * np.c_[np.cos(th), np.sin(th), np.zeros_like(th)]
+    wp, t, d = _planned_dynamics(_pass(P, P / R))
+    Re = R * np.exp(-0.5 * SIGMA_P ** 2 / R ** 2)
+    bell = wp.W[:, :3, 3]
+    # away from the ends (where the smoothing windows are cut) by 4 sigma of the axis smoothing
+    arc = np.linalg.norm(bell[:, :2], axis=1)
+    on = np.flatnonzero(wp.spray)
+    s = R * np.unwrap(np.arctan2(bell[:, 1], bell[:, 0]))
+    mid = np.zeros(len(bell), bool)
+    mid[on] = (s[on] - s[on[0]] > 4 * SIGMA_N) & (s[on[-1]] - s[on] > 4 * SIGMA_N)
+    mid &= d.sprayed
+    assert mid.sum() > 20
+    assert np.allclose(arc[mid], Re + H, rtol=1e-4)
+    speed = np.linalg.norm(np.diff(bell, axis=0), axis=1) / np.diff(t)
+    assert np.allclose(speed[mid[:-1] & mid[1:]], V0 * (Re + H) / Re, rtol=2e-3)
+    assert np.allclose(d.normal_m_s2[mid], V0 ** 2 * (Re + H) / Re ** 2, rtol=3e-3)
+    assert np.abs(d.tangential_m_s2[mid]).max() < 1e-2
+    assert np.allclose(d.axis_rate_rad_s[mid[:-1] & mid[1:]], V0 / Re, rtol=3e-3)
+    assert np.abs(d.axis_acceleration_rad_s2[mid]).max() < 0.05
+
+
+@pytest.mark.parametrize("geometry_smoothing", [False, True])
+def test_jitter_in_spacing_and_normals_makes_no_large_tangential_acceleration(rng, geometry_smoothing):
+    """Uneven points and noisy normals (seeded: +-40 % of the 1.5 cm step, 0.5 degrees) on a plate.
+
+    The bell's steps are ``|dP + H dN|``, so its per-segment speed ratio ``r_j`` scatters about its
+    mean by up to ``delta = max |r_j - mean|``.  The speed ratio is a Gaussian-windowed average of
+    the ``r_j`` (weights ``g (s - s_j) |dP_j|``, ``surface_speed``), whose derivative along the
+    surface is at most ``delta`` times the integral of ``|g'|``, ``2 g(0) = sqrt(2 / pi) / sigma``.
+    The bell speed is ``V0 r`` and the pattern centre moves at ``V0``, so ``dv/dt = V0^2 dr/ds`` and
+    the tangential acceleration is bounded by ``V0^2 delta sqrt(2 / pi) / sigma`` (times 1.5 for the
+    discrete windows).  Without the smoothing of points and normals (the bell path keeps all the
+    jitter) the per-segment ratio exceeds that bound many times; with it the jitter left is small
+    and the bound holds all the more."""
+    s = _uneven_line(rng, 1.5, 0.015, 0.4)
+    P = np.c_[s, np.zeros_like(s), np.zeros_like(s)]
+    N = np.c_[rng.normal(0.0, np.radians(0.5), (len(s), 2)), np.ones(len(s))]
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    p = _pass(P, N)
+    geo = {} if geometry_smoothing else {"smoothing_m": 0.0, "axis_smoothing_m": 0.0}
+    wp, t, d = _planned_dynamics(p, _linker(**geo))
+    m = d.sprayed
+    raw_wp = _linker(0.0, **geo).pass_waypoints(p, 0)
+    on = np.flatnonzero(raw_wp.spray)
+    r = raw_wp.seg_speed[on[:-1]] / V0
+    bound = 1.5 * V0 ** 2 * np.abs(r - r.mean()).max() * np.sqrt(2 / np.pi) / SIGMA_R
+    assert np.abs(d.tangential_m_s2[m]).max() <= bound
+    if not geometry_smoothing:
+        _, _, d_raw = _planned_dynamics(p, _linker(0.0, **geo))
+        assert np.abs(d_raw.tangential_m_s2[m]).max() > 3 * bound
+    # and the pass still takes the time of its (smoothed) surface length at V0
+    Ps = wp.W[on, :3, 3] + H * wp.W[on, :3, 2]  # the pass points: the bell less H along the normal (-z)
+    assert t[on[-1]] - t[on[0]] == pytest.approx(np.linalg.norm(np.diff(Ps, axis=0), axis=1).sum() / V0, rel=1e-9)

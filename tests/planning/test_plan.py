@@ -141,7 +141,9 @@ def cap_plan(cap):
 def test_tool_poses_on_the_cap(cap_plan, cap, smoothing_m):
     r = cap_plan if smoothing_m is None else _cap_plan(cap, smoothing_m)
     sigma = r.parameters["path_smoothing_m"]
-    assert sigma == (0.02 if smoothing_m is None else 0.0)
+    sigma_n = r.parameters["axis_smoothing_m"]
+    assert sigma == (PlanConfig().path_smoothing_m if smoothing_m is None else 0.0)
+    assert sigma_n == 2 * sigma  # computed default
     tr = r.trajectory
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
@@ -149,24 +151,30 @@ def test_tool_poses_on_the_cap(cap_plan, cap, smoothing_m):
         assert len(idx) == len(p.points)
         bell = W[:, :3, 3]
         # the tool path is the pass smoothed along its arc length (unsmoothed: the pass itself),
-        # the bell exactly at the standoff along its normal
-        P, N = smooth_pass(p.points, p.normals, sigma, p.closed)
+        # the bell exactly at the standoff along its normal (smoothed over axis_smoothing_m)
+        P, _ = smooth_pass(p.points, p.normals, sigma, p.closed)
+        _, N = smooth_pass(p.points, p.normals, sigma_n, p.closed)
         assert np.allclose(np.linalg.norm(bell - P, axis=1), 0.2, atol=1e-6)
         assert np.allclose(bell, P + 0.2 * N, atol=1e-6)
         # the bell stays at the standoff from the sphere: exactly (up to the mesh's facets, 0.1 mm)
         # without smoothing; within k sigma^2 / 2 (0.4 mm) more with it
         off = np.abs(np.linalg.norm(bell, axis=1) - (CAP_RADIUS + 0.2))
         assert off.max() < 2e-4 + 0.5 * sigma ** 2 / CAP_RADIUS * 1.1
-        # spray axis anti-parallel to the sphere's normal at the point within 0.5 degrees; with
-        # smoothing, within 4 sigma of an open pass's ends the axis stops turning and lags the
-        # normal by at most 0.8 k sigma (tool_poses.smooth_pass)
+        # spray axis anti-parallel to the sphere's normal at the point within 0.5 degrees; within
+        # 4 sigma_n of an open pass's ends the local linear fit follows the turning normal up to a
+        # second-order error, at most (k sigma_n)^2 / 2 (1.6 degrees here), where an end held or
+        # reflected would lag it by 0.8 k sigma_n (11 degrees; tool_poses.smooth_pass)
         n_exact = P / np.linalg.norm(P, axis=1, keepdims=True)
         cosang = -np.einsum("ij,ij->i", W[:, :3, 2], n_exact)
         err = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
         s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
-        near_end = np.zeros(len(P), bool) if p.closed else np.minimum(s, s[-1] - s) < 4 * sigma
-        assert err[~near_end].max(initial=0.0) < 0.5
-        assert err.max() < max(0.5, np.degrees(0.8 * sigma / CAP_RADIUS) * 1.2)
+        near_end = np.zeros(len(P), bool) if p.closed else np.minimum(s, s[-1] - s) < 4 * sigma_n
+        # away from the ends the smoothed normal's error is second order too: sigma_n^2 / 2 times
+        # the part of n'' normal to n, which on a sphere is the pass's geodesic curvature over R
+        # (the passes near the rim bend in the surface; 0.8 degrees at 2 1/m)
+        bias = np.degrees(0.5 * sigma_n ** 2 * abs(p.mean_geodesic_curvature_per_m) / CAP_RADIUS)
+        assert err[~near_end].max(initial=0.0) < 0.5 + 1.5 * bias
+        assert err.max() < max(0.5, np.degrees(0.5 * (sigma_n / CAP_RADIUS) ** 2)) + 1.5 * bias
 
 
 def test_smoothing_removes_the_kinks_of_the_tool_path():
@@ -210,12 +218,20 @@ def test_spray_speed_overshoot_and_turns(cap_plan, cap, smoothing_m):
         factor[tr.segment_spray & (tr.pass_id[:-1] == k)] = p.speed_factor
     away = _away_from_pass_ends(r)
     assert away.sum() > 0.5 * tr.segment_spray.sum()
-    assert np.allclose(seg_speed[away], SPEED * factor[away] * (R + 0.2) / R, rtol=2e-3)
+    # (the smoothed points lie on a sphere smaller by sigma^2 / 2 R; each pass's ratio is scaled so
+    # that it takes the time of its surface length, which the cut windows at its ends move by up to
+    # 1 %: planning.surface_speed)
+    Re = R * np.exp(-0.5 * (r.parameters["path_smoothing_m"] / R) ** 2)
+    assert np.allclose(seg_speed[away], SPEED * factor[away] * (Re + 0.2) / Re, rtol=1e-2)
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
         P, _ = smooth_pass(p.points, p.normals, r.parameters["path_smoothing_m"], p.closed)  # the tool path's
-        surf_speed = np.linalg.norm(np.diff(P, axis=0), axis=1) / np.diff(tr.time_s[idx])  # surface point
-        assert np.allclose(surf_speed, SPEED * p.speed_factor, rtol=1e-9)
+        ls = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        # the surface point (pattern centre) moves at SPEED x factor over the whole pass exactly, and
+        # segment by segment within 1 % on the sphere, where the bell's speed ratio is constant (the
+        # ratio is taken over speed_smoothing_m, planning.surface_speed)
+        assert tr.time_s[idx[-1]] - tr.time_s[idx[0]] == pytest.approx(ls.sum() / (SPEED * p.speed_factor), rel=1e-9)
+        assert np.allclose(ls / np.diff(tr.time_s[idx]), SPEED * p.speed_factor, rtol=1e-2)
     # spray on exactly over pass points: every spray-on waypoint belongs to a pass
     assert np.all(tr.pass_id[tr.spray_on] >= 0)
     for k, p in enumerate(r.passes):
@@ -277,7 +293,8 @@ def test_raster_planner_on_the_cap(cap, smoothing_m):
     R = float(np.linalg.norm(cap.vertices, axis=1).max())  # same speed rule as the hierarchical planner
     away = _away_from_pass_ends(r)
     assert away.sum() > 0.5 * r.trajectory.segment_spray.sum()
-    assert np.allclose(seg_speed[away], SPEED * (R + 0.2) / R, rtol=2e-3)
+    Re = R * np.exp(-0.5 * (smoothing_m / R) ** 2)  # as in test_spray_speed_overshoot_and_turns
+    assert np.allclose(seg_speed[away], SPEED * (Re + 0.2) / Re, rtol=1e-2)
 
 
 def test_segmentation_of_another_surface_is_refused(cap):
