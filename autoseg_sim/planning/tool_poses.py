@@ -189,14 +189,16 @@ def pass_tool_frames(points, normals, reference_tangents, closed: bool, standoff
 
     The normals take the longer smoothing because the standoff amplifies their noise: a normal
     that tilts by 0.5 degrees from one pass point to the next moves the bell 1.7 mm sideways
-    (0.2 m standoff), a kink of 6.7 degrees in a 1.5 cm segment; on the focus plan (1.5 cm point
-    steps, 0.2 m standoff, bell speeds from a 5 cm ``surface_speed``) the spray axis's angular
-    acceleration at p99 over sprayed waypoints was 95 rad/s^2 with both at 2 cm and 20 rad/s^2 with
-    the normals at 8 cm, the bell's normal acceleration 12.8 and 5.6 m/s^2
-    (``planning.trajectory_dynamics``).  The axis still passes
-    through the smoothed pass point (the bell is at ``P + standoff N``), so the centre of the spray
-    pattern stays on the pass; what the longer smoothing changes is the spray angle, by about
-    sigma^2 dk/ds where the normal curvature k changes along the pass (``smooth_pass``).
+    (0.2 m standoff), a kink of 6.7 degrees in a 1.5 cm segment.  On the focus plan (1.5 cm point
+    steps, 0.2 m standoff, bell speeds over a 5 cm ``surface_speed`` window) the spray axis's
+    angular acceleration at p99 over the sprayed waypoints is 95 rad/s^2 with points and normals
+    at 2 cm and 10 rad/s^2 with points at 6 cm and normals at 12 cm, the bell's normal acceleration
+    12.8 and 4.5 m/s^2 (``planning.trajectory_dynamics``, ``scripts/bench_plan_dynamics.py``).  The
+    axis still passes through the smoothed pass point (the bell is at ``P + standoff N``), so the
+    centre of the spray pattern stays on the pass; what the longer smoothing changes is the spray
+    angle, by a second-order error (``smooth_pass``: sigma^2 / 2 times the part of the normal's
+    second derivative along the pass that is normal to it; on a sphere of radius R, sigma^2 k_g / 2R
+    for a pass of geodesic curvature k_g, 0.4 degrees at R = 1 m, k_g = 1 1/m, sigma 12 cm).
 
     Returns ``(smoothed points (k, 3), smoothed unit normals (k, 3), world_from_tool (k, 4, 4))``; one pose
     per pass point.
