@@ -137,7 +137,7 @@ class PlanConfig(ConfigTable):
     max_speed_m_s: float = field(default=1.5, metadata={
         "gt": 0.0, "max": 10.0, "unit": "m/s",
         "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})
-    path_smoothing_m: float = field(default=0.06, metadata={
+    path_smoothing_m: float = field(default=0.02, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "the tool path along each pass is smoothed with a Gaussian of this standard deviation over "
                "its arc length (0: off): iso-lines on a mesh carry mesh-scale kinks that slow a robot down"})
@@ -146,7 +146,7 @@ class PlanConfig(ConfigTable):
         "doc": "the surface normals along each pass, which set the spray axis and the bell's offset from the "
                "surface, are smoothed with a Gaussian of this standard deviation (the standoff amplifies "
                "their noise into kinks of the bell path and turns of the wrist)",
-        "computed": "2 x path_smoothing_m"})
+        "computed": "6 x path_smoothing_m"})
     speed_smoothing_m: float = field(default=0.05, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "speed_reference surface: the bell's speed over the pattern centre's is the ratio of their path "
@@ -245,7 +245,7 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "max_speed_m_s": float(config.max_speed_m_s),
         "path_smoothing_m": float(config.path_smoothing_m),
         "axis_smoothing_m": float(config.axis_smoothing_m if config.axis_smoothing_m is not None
-                                  else 2.0 * config.path_smoothing_m),
+                                  else 6.0 * config.path_smoothing_m),
         "speed_smoothing_m": float(config.speed_smoothing_m),
         "source": source,
     }

@@ -12,7 +12,7 @@ jitter of 10 % over 1.5 cm steps is a tangential acceleration of 5 m/s^2.  On th
 focus plan (1.5 cm steps, 0.74 m/s nominal) the per-segment ratio gave tangential
 bell accelerations of 5.6 m/s^2 at p90 and 26 m/s^2 at p99 over the sprayed
 waypoints (``planning.trajectory_dynamics``), where the robots' rail allows 4; over a 5 cm
-window (with the ``[plan]`` smoothing defaults of points and normals) 0.87 and 1.5 m/s^2
+window (with the ``[plan]`` smoothing defaults of points and normals) 0.86 and 1.5 m/s^2
 (``scripts/bench_plan_dynamics.py``).
 
 ``surface_speed_ratio`` therefore takes the ratio of the bell's and the

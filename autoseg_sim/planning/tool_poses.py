@@ -192,8 +192,11 @@ def pass_tool_frames(points, normals, reference_tangents, closed: bool, standoff
     (0.2 m standoff), a kink of 6.7 degrees in a 1.5 cm segment.  On the focus plan (1.5 cm point
     steps, 0.2 m standoff, bell speeds over a 5 cm ``surface_speed`` window) the spray axis's
     angular acceleration at p99 over the sprayed waypoints is 95 rad/s^2 with points and normals
-    at 2 cm and 10 rad/s^2 with points at 6 cm and normals at 12 cm, the bell's normal acceleration
-    12.8 and 4.5 m/s^2 (``planning.trajectory_dynamics``, ``scripts/bench_plan_dynamics.py``).  The
+    at 2 cm and 10 rad/s^2 with the normals at 12 cm (the ``[plan]`` defaults), the bell's normal
+    acceleration 12.8 and 7.3 m/s^2 (``planning.trajectory_dynamics``,
+    ``scripts/bench_plan_dynamics.py``).  Smoothing the points further (6 cm) lowered the latter to
+    4.5 m/s^2 but, on the robots, thickened single spots of the sphere_cap regression case (cv 0.068
+    with points at 2 cm, 0.124 at 6 cm, 0.133 at 3 cm, normals at 12 cm each time).  The
     axis still passes through the smoothed pass point (the bell is at ``P + standoff N``), so the
     centre of the spray pattern stays on the pass; what the longer smoothing changes is the spray
     angle, by a second-order error (``smooth_pass``: sigma^2 / 2 times the part of the normal's

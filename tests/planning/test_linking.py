@@ -54,7 +54,7 @@ from autoseg_sim.planning.offset_passes import Pass, reference_tangents  # noqa:
 from autoseg_sim.planning.trajectory_dynamics import bell_dynamics  # noqa: E402
 
 V0, H = 0.8, 0.2          # nominal surface speed (m/s), standoff (m)
-SIGMA_P, SIGMA_N, SIGMA_R = 0.06, 0.12, 0.05   # the [plan] smoothing defaults
+SIGMA_P, SIGMA_N, SIGMA_R = 0.02, 0.12, 0.05   # the [plan] smoothing defaults
 
 
 def _linker(speed_smoothing_m=SIGMA_R, smoothing_m=SIGMA_P, axis_smoothing_m=SIGMA_N):
@@ -100,7 +100,7 @@ def test_pass_around_a_cylinder_is_centripetal_at_the_faster_bell_speed():
     # a pass around a cylinder of radius R, the bell outside at R + standoff: the pattern centre moves
     # at V0, the bell at V0 (R + H) / R, on a circle of radius R + H: centripetal acceleration
     # V0^2 (R + H) / R^2, no tangential part; the spray axis turns at V0 / R without acceleration.
-    # (The smoothed points lie on a circle of radius R exp(-sigma^2 / 2 R^2), 0.7 % smaller.)
+    # (The smoothed points lie on a circle of radius R exp(-sigma^2 / 2 R^2), 0.08 % smaller.)
     R = 0.5
     th = np.arange(0.0, 4.0, 0.015 / R)
     P = R * np.c_[np.cos(th), np.sin(th), np.zeros_like(th)]

@@ -115,11 +115,12 @@ def _cap_plan(cap, smoothing_m):
 
 
 def _away_from_pass_ends(r) -> np.ndarray:
-    """(len(trajectory) - 1,) bool: spray segments further than 4 smoothing sigmas from the ends of
-    their open pass (there the spray axis of the smoothed tool path stops turning, so the bell's
-    speed is not the surface speed scaled by (R + standoff) / R; ``tool_poses.smooth_pass``)."""
+    """(len(trajectory) - 1,) bool: spray segments further than 4 smoothing sigmas (of the points or
+    the normals, the longer) from the ends of their open pass (there the smoothing windows are cut,
+    so the bell's speed is not exactly the surface speed scaled by (R + standoff) / R;
+    ``tool_poses.smooth_pass``, ``surface_speed``)."""
     tr = r.trajectory
-    sigma = r.parameters["path_smoothing_m"]
+    sigma = max(r.parameters["path_smoothing_m"], r.parameters["axis_smoothing_m"])
     keep = tr.segment_spray.copy()
     for k, p in enumerate(r.passes):
         if p.closed or sigma == 0:
@@ -143,7 +144,7 @@ def test_tool_poses_on_the_cap(cap_plan, cap, smoothing_m):
     sigma = r.parameters["path_smoothing_m"]
     sigma_n = r.parameters["axis_smoothing_m"]
     assert sigma == (PlanConfig().path_smoothing_m if smoothing_m is None else 0.0)
-    assert sigma_n == 2 * sigma  # computed default
+    assert sigma_n == 6 * sigma  # computed default
     tr = r.trajectory
     for k, p in enumerate(r.passes):
         idx = np.flatnonzero((tr.pass_id == k) & tr.spray_on)
@@ -217,7 +218,8 @@ def test_spray_speed_overshoot_and_turns(cap_plan, cap, smoothing_m):
         assert 1.0 <= p.speed_factor <= r.parameters["max_speed_m_s"] / SPEED + 1e-12
         factor[tr.segment_spray & (tr.pass_id[:-1] == k)] = p.speed_factor
     away = _away_from_pass_ends(r)
-    assert away.sum() > 0.5 * tr.segment_spray.sum()
+    # (the normals' 12 cm windows leave about a third of the cap's sprayed length 4 sigma from an end)
+    assert away.sum() > 0.2 * tr.segment_spray.sum()
     # (the smoothed points lie on a sphere smaller by sigma^2 / 2 R; each pass's ratio is scaled so
     # that it takes the time of its surface length, which the cut windows at its ends move by up to
     # 1 %: planning.surface_speed)
@@ -292,9 +294,11 @@ def test_raster_planner_on_the_cap(cap, smoothing_m):
     seg_speed = r.trajectory.segment_lengths_m / np.diff(r.trajectory.time_s)
     R = float(np.linalg.norm(cap.vertices, axis=1).max())  # same speed rule as the hierarchical planner
     away = _away_from_pass_ends(r)
-    assert away.sum() > 0.5 * r.trajectory.segment_spray.sum()
-    Re = R * np.exp(-0.5 * (smoothing_m / R) ** 2)  # as in test_spray_speed_overshoot_and_turns
-    assert np.allclose(seg_speed[away], SPEED * (Re + 0.2) / Re, rtol=1e-2)
+    assert away.sum() > 0.2 * r.trajectory.segment_spray.sum()
+    # as in test_spray_speed_overshoot_and_turns; the raster's passes are shorter at the rim, where
+    # the windows cut at both ends move the rest of the pass by up to 2 % (1.1 % measured)
+    Re = R * np.exp(-0.5 * (smoothing_m / R) ** 2)
+    assert np.allclose(seg_speed[away], SPEED * (Re + 0.2) / Re, rtol=2e-2)
 
 
 def test_segmentation_of_another_surface_is_refused(cap):
