@@ -70,6 +70,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..offset_passes import Pass
+from ..surface_speed import surface_speed_ratio
 from ..tool_poses import pass_tool_frames
 
 
@@ -116,10 +117,13 @@ class PassExposures:
 
 
 def pass_exposures(p: Pass, speed_m_s: float, standoff_m: float, smoothing_m: float, speed_reference: str,
-                   max_step_m: float) -> PassExposures:
+                   max_step_m: float, axis_smoothing_m: float | None = None,
+                   speed_smoothing_m: float = 0.0) -> PassExposures:
     """The poses of ``p`` as the linking paints them (``tool_poses.pass_tool_frames``, speeds as
-    ``linking.CellLinker._pass_speeds``) sub-sampled at most ``max_step_m`` apart."""
-    P, N, W = pass_tool_frames(p.points, p.normals, p.reference_tangents, p.closed, standoff_m, smoothing_m)
+    ``linking.CellLinker._pass_speeds`` with ``surface_speed.surface_speed_ratio``) sub-sampled at most
+    ``max_step_m`` apart."""
+    P, N, W = pass_tool_frames(p.points, p.normals, p.reference_tangents, p.closed, standoff_m, smoothing_m,
+                               axis_smoothing_m)
     flow = p.segment_flow()
     if p.closed:
         P, W = np.concatenate([P, P[:1]]), np.concatenate([W, W[:1]])
@@ -131,9 +135,8 @@ def pass_exposures(p: Pass, speed_m_s: float, standoff_m: float, smoothing_m: fl
     lb = np.linalg.norm(np.diff(B, axis=0), axis=1)
     v = float(speed_m_s)
     ratio = np.ones(len(ls))
-    if speed_reference != "tool":
-        ok = ls > 1e-12
-        ratio[ok] = lb[ok] / ls[ok]
+    if speed_reference != "tool" and len(ls):
+        ratio = surface_speed_ratio(P, B, speed_smoothing_m)
     v_bell = v * ratio
     dt = np.divide(lb, v_bell, out=np.zeros_like(lb), where=v_bell > 0)
     sub = np.maximum(np.ceil(lb / max_step_m).astype(np.int64), 1)
@@ -159,7 +162,7 @@ class FilmSpeeds:
     min_flow_fraction : where the top speed does not thin the film enough, the flow falls, down to this
     fraction of the nominal flow counting the flow the pass already has (passes along free edges); knot_m : dwell knot spacing along passes, m; max_acceleration_m_s2 : tangential acceleration limit of
     the bell; sample_m : sample spacing on the paint target, m; standoff_m, smoothing_m, speed_reference :
-    as the linking paints the passes; regularisation : weight of |x - 1|^2 (module doc of ``dwell_qp``);
+    (and axis_smoothing_m, speed_smoothing_m) as the linking paints the passes; regularisation : weight of |x - 1|^2 (module doc of ``dwell_qp``);
     rounds : at most this many solves to hold the acceleration limit."""
 
     target_m: float
@@ -173,6 +176,8 @@ class FilmSpeeds:
     standoff_m: float
     min_flow_fraction: float = 1.0
     smoothing_m: float = 0.0
+    axis_smoothing_m: float | None = None
+    speed_smoothing_m: float = 0.0
     speed_reference: str = "surface"
     regularisation: float = 1e-3
     rounds: int = 6
@@ -186,7 +191,8 @@ class FilmSpeeds:
                    max_acceleration_m_s2=float(p["max_tcp_acceleration_m_s2"]),
                    sample_m=float(p["film_sample_m"]), standoff_m=float(p["standoff_m"]),
                    min_flow_fraction=float(p["film_min_flow_fraction"]),
-                   smoothing_m=float(p["path_smoothing_m"]), speed_reference=str(p["speed_reference"]))
+                   smoothing_m=float(p["path_smoothing_m"]), speed_reference=str(p["speed_reference"]),
+                   axis_smoothing_m=p.get("axis_smoothing_m"), speed_smoothing_m=float(p.get("speed_smoothing_m", 0.0)))
 
     def modify(self, passes: Sequence[Pass], context) -> list[Pass]:
         from ...geometry.surface_samples import surface_samples
@@ -201,7 +207,8 @@ class FilmSpeeds:
         n = 0
         for p in passes:
             e = pass_exposures(p, self.speed_m_s * p.speed_factor, self.standoff_m, self.smoothing_m,
-                               self.speed_reference, max_step) if len(p.points) >= 2 else None
+                               self.speed_reference, max_step, self.axis_smoothing_m,
+                               self.speed_smoothing_m) if len(p.points) >= 2 else None
             ex.append(e)
             offset.append(n)
             if e is not None:
