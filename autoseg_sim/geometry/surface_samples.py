@@ -1,9 +1,10 @@
 """Area samples of a surface about ``spacing_m`` apart, whatever the mesh resolution.
 
 The faces are grouped by the cube of a grid of side ``spacing_m`` their
-centroid falls in and by the axis and sign of their normal's largest
-component (so the two sides of a thin sheet, or a panel and the flange
-behind it, stay apart).  Each group gives one sample: the centroid of its
+centroid falls in and by the side their normal faces against the normal of
+the cube's largest face (so the two sides of a thin sheet, or a panel and
+the flange behind it, stay apart, while a curved or noisy panel stays one
+group per cube).  Each group gives one sample: the centroid of its
 face nearest to the group's area-weighted centroid (so the sample lies on
 the surface), that face's normal, and the group's total area.  The samples
 of a fine and a coarse mesh of the same body are about equally many: a
@@ -67,10 +68,15 @@ def surface_samples(surface: Surface, spacing_m: float, face_mask: np.ndarray | 
     N = surface.face_normals[idx]
     a = A[idx]
     cube = np.floor((C - C.min(axis=0)) / h).astype(np.int64)
-    dom = np.argmax(np.abs(N), axis=1)
-    side = 2 * dom + (N[np.arange(len(N)), dom] < 0)
     dims = cube.max(axis=0) + 1
-    key = ((cube[:, 0] * dims[1] + cube[:, 1]) * dims[2] + cube[:, 2]) * 6 + side
+    cell = (cube[:, 0] * dims[1] + cube[:, 1]) * dims[2] + cube[:, 2]
+    # the side of each face against the largest face of its cube: the two sides of a sheet part
+    by = np.lexsort((-a, cell))
+    cs = cell[by]
+    head = by[np.r_[True, cs[1:] != cs[:-1]]]
+    ref = np.empty_like(N)
+    ref[by] = N[head[np.cumsum(np.r_[True, cs[1:] != cs[:-1]]) - 1]]
+    key = cell * 2 + (np.einsum("ij,ij->i", N, ref) < 0)
     order = np.argsort(key, kind="stable")
     ks = key[order]
     starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]])

@@ -21,9 +21,9 @@ least-squares sense, with
   ``v / c`` and its tangential acceleration ``v^2 |c'| / c^3``; with uniform
   knots ``|c'| <= max |c_{j+1} - c_j| / knot_m``, so each neighbour pair gets
   ``|c_{j+1} - c_j| <= a knot_m min(c)^3 / v^2``, with ``min(c)`` taken at the
-  solution (re-solved until every pair holds, at most ``rounds`` times; pairs still over then get
-  the limit that holds for any dwell down to the pass's fastest, ``a knot_m v rho^2 / max_speed^3``,
-  and one more solve).
+  solution (re-solved until every pair holds, at most ``rounds`` times; the passes with a pair
+  still over then get, on every pair, the limit that holds for any dwell down to the pass's
+  fastest, ``a knot_m v rho^2 / max_speed^3``, and one more solve).
 
 A box-bounded least squares (``scipy.optimize.lsq_linear``) cannot hold the
 pair limits; a smoothing penalty only discourages what a robot cannot
@@ -272,7 +272,10 @@ class FilmSpeeds:
             # pass's fastest (v^2 rho |c'| / c^3 with c >= v rho / max_speed)
             safe = (self.max_acceleration_m_s2 * self.knot_m * vnom[pi] * rho_lo[pi] ** 2
                     / self.max_speed_m_s ** 3)
-            limit = np.where(over, np.minimum(limit, safe), limit)
+            # on every pair of a pass with one over (limiting a pair moves the change to its neighbours)
+            owner = np.searchsorted(np.asarray(offset), pi, side="right") - 1
+            hit = np.isin(owner, owner[over])
+            limit = np.where(hit, np.minimum(limit, safe), limit)
             sol = qp.solve(limit)
             iterations += sol.iterations
             rounds += 1
