@@ -35,7 +35,7 @@ from .errors import InputError
 from .job import Job, RunDir
 
 SEGMENT_TABLES = ("geometric", "topological", "spray")  # [spray]: the stages' computed thresholds
-PLAN_TABLES = ("geometric", "topological", "plan", "path", "spray", "paint")
+PLAN_TABLES = ("geometric", "topological", "plan", "path", "spray", "paint", "paint_target")
 DEFAULT_STAGES = ("geometric", "topological")
 
 Progress = Callable[[str, float], None]
@@ -66,10 +66,14 @@ def scene_info(job: Job) -> dict[str, Any]:
 # --------------------------------------------------------------------- surface
 def paint_target_for(job: Job):
     """The faces to be painted (``[paint_target]``: a generated scene's default is every face, a mesh
-    scene's the faces visible from outside)."""
+    scene's the faces visible from outside); computed once per job (the plan and the film both read it)."""
     from .paint.paint_target import paint_target_from_config
 
-    return paint_target_from_config(job.surface, job.config.paint_target)
+    cached = job.__dict__.get("_paint_target")
+    if cached is None:
+        cached = paint_target_from_config(job.surface, job.config.paint_target)
+        object.__setattr__(job, "_paint_target", cached)  # a cache of the frozen job's own inputs
+    return cached
 
 
 def surface_step(job: Job, rd: RunDir, *, progress: Progress = _noop, picture: bool = True) -> dict[str, Any]:
@@ -192,7 +196,7 @@ def plan_fingerprint(job: Job, planner: str) -> str:
 
 def simulate_fingerprint(job: Job, planner: str, use_robot: bool) -> str:
     """What the film, the score, the recording and the pictures were made from."""
-    tables = PLAN_TABLES + ("paint_target", "robot", "score", "recording")
+    tables = PLAN_TABLES + ("robot", "score", "recording")
     return f"{job.fingerprint(*tables)}-{planner}-{'robots' if use_robot else 'ideal'}"
 
 
@@ -229,7 +233,8 @@ def plan_step(job: Job, rd: RunDir, planner: str | None = None, *, progress: Pro
     progress("plan", 0.0)
     result = plan(job.surface, seg, config, path_config=job.config.path, spray_config=job.config.spray,
                   target_thickness_um=job.config.paint.target_thickness_um,
-                  tolerance_fraction=job.config.paint.tolerance_fraction)
+                  tolerance_fraction=job.config.paint.tolerance_fraction,
+                  target_faces=paint_target_for(job).face_mask)
     progress("plan", 1.0)
     doc = result.to_json()
     doc["scene"] = scene_info(job)

@@ -310,7 +310,7 @@ def _painting_order(wp: Waypoints, passes: list[Pass]) -> tuple[np.ndarray, list
 
 def plan(surface: Surface, segmentation: Segmentation | None = None, config: PlanConfig | Mapping | None = None, *,
          path_config=None, spray_config=None, target_thickness_um: float | None = None,
-         tolerance_fraction: float | None = None) -> PlanResult:
+         tolerance_fraction: float | None = None, target_faces: np.ndarray | None = None) -> PlanResult:
     """Plan coverage passes and a timed trajectory for ``surface``.
 
     Parameters
@@ -327,6 +327,9 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     target_thickness_um : target dry film for the default speed (default ``FilmTarget()``'s, 40 um)
     tolerance_fraction : the in-spec tolerance the free-edge defaults aim within (default
         ``FilmTarget()``'s, 0.1)
+    target_faces : (m,) bool, the faces of ``surface`` to be painted (``paint.paint_target``;
+        default None: every face); the other faces still occlude and are kept clear of.  The pass
+        modifiers read it (``PassContext.target_faces``)
 
     Raises
     ------
@@ -345,6 +348,11 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         config = PlanConfig.from_mapping(config)
     if not isinstance(surface, Surface):
         raise InputError("plan needs a Surface")
+    if target_faces is not None:
+        target_faces = np.asarray(target_faces)
+        if target_faces.shape != (surface.n_faces,) or target_faces.dtype != bool:
+            raise InputError(f"target_faces must be a bool array of shape ({surface.n_faces},), "
+                             f"got {target_faces.dtype} {target_faces.shape}")
     from ..paint.spray_profiles import SprayConfig
     from .pass_modifiers import PassContext, apply_modifiers, modifier_chain
 
@@ -389,7 +397,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
             "fill_passes", "limit_reached")}} for c in st.cells}
     if not passes:
         raise InputError("the planner found no passes on this surface")
-    ctx = PassContext(surface, cover_surface, cover_labels, p, spray)
+    ctx = PassContext(surface, cover_surface, cover_labels, p, spray, target_faces=target_faces)
     passes = apply_modifiers(modifier_chain(p), passes, ctx)
     wp, painted_cells, cell_counts, stats = _link(surface, passes, cell_ids, p)
     time_s = times_for(wp.W, wp.seg_speed, wp.seg_exact)

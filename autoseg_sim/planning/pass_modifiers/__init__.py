@@ -45,6 +45,7 @@ class PassContext:
         faces (the path stage's cut surface, or the input with its components for the raster)
     parameters : the resolved ``[plan]`` parameters (``plan.resolve_parameters``)
     spray : the ``SprayConfig`` the plan is made for
+    target_faces : (m,) bool over the faces of ``surface``: the paint target (None: every face)
     report : each modifier's record, by modifier name (filled by the modifiers)
     """
 
@@ -53,6 +54,7 @@ class PassContext:
     cover_labels: np.ndarray
     parameters: Mapping[str, Any]
     spray: Any = None
+    target_faces: np.ndarray | None = None
     report: dict[str, Any] = field(default_factory=dict)
 
     def boundaries(self, passes: Sequence[Pass]):
