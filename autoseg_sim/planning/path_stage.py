@@ -101,6 +101,7 @@ from .geodesic_distance import CurveDistanceSolver
 from .offset_passes import (Pass, PassExtractor, band_radius, centred_levels, covered_faces, make_pass,
                             surface_normals, transfer_normals)
 from .start_curve import DEVELOPABLE_TOL_RAD, face_gaussian_curvature, start_curve
+from .target_pieces import paint_target_pieces
 
 STAGE = "path"
 #: A piece covered less than this by its passes' bands also tries passes along its principal axes.
@@ -116,6 +117,9 @@ FILL_ROUNDS = 6
 FILL_PREFER = 0.75
 #: Fill pieces are split where they turn by more than this within half a spacing (degrees).
 FILL_MAX_TURN_DEG = 5.0
+#: A small path cell joins a neighbour only when the union's passes cover at least what the two
+#: cells' passes covered apart, less this fraction of the union.
+SMALL_MERGE_COVERAGE_LOSS = 0.01
 
 
 @dataclass
@@ -136,6 +140,9 @@ class _Final:
     passes: list
     start_curve: np.ndarray
     info: dict
+    #: the height the piece came with (a remainder's: the distance it was cut along), before a
+    #: sliver's passes across it replaced it; None: ``height``
+    piece_height: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -191,6 +198,49 @@ def single_cell_segmentation(surface: Surface, height, name: str = "topological"
     st = StageResult.from_labels(name, surface, np.zeros(m, np.int64), np.arange(m, dtype=np.int64),
                                  vertex_fields={"height": h}, cell_info=[{"height_function": "given"}])
     return Segmentation(surface, (st,), {})
+
+
+def _touching(finals: list, i: int, tol_m: float = 1e-7) -> list[tuple[int, np.ndarray]]:
+    """The cells of ``finals`` (``_Final``) whose boundary vertices lie where boundary vertices of
+    cell ``i`` lie (within ``tol_m``; the cuts copy their vertices exactly): ``(j, pairs)`` with
+    ``pairs`` (k, 2) = (vertex of ``j``, vertex of ``i``), the longest shared cut first."""
+    from scipy.spatial import cKDTree
+
+    s = finals[i].surface
+    bi = np.flatnonzero(s.boundary_vertices)
+    if not len(bi):
+        return []
+    tree = cKDTree(s.vertices[bi])
+    out = []
+    for j, g in enumerate(finals):
+        if j == i:
+            continue
+        bj = np.flatnonzero(g.surface.boundary_vertices)
+        if not len(bj):
+            continue
+        d, k = tree.query(g.surface.vertices[bj], distance_upper_bound=tol_m)
+        hit = d <= tol_m
+        if hit.sum() >= 2:
+            out.append((j, np.stack([bj[hit], bi[k[hit]]], axis=1)))
+    out.sort(key=lambda t: -len(t[1]))
+    return out
+
+
+def _continued_field(g, f, pairs: np.ndarray, tol: float):
+    """A field that continues across the cut between path cells ``g`` and ``f`` (``_Final``;
+    ``pairs`` as ``_touching`` gives them): ``(on g, on f, aligned)`` where ``aligned`` says the
+    field on ``g`` is ``g``'s own distance (its passes' levels).  A remainder of a split has the
+    distance it was cut along as its height, so ``g.distance`` continues into ``f.height`` (``f``
+    cut from ``g``) and ``g.height`` into ``f.distance`` (``g`` cut from ``f``); pieces of one band
+    share the distance.  None when none continues within ``tol`` (metres)."""
+    a, b = pairs[:, 0], pairs[:, 1]
+    gh = g.height if g.piece_height is None else g.piece_height
+    fh = f.height if f.piece_height is None else f.piece_height
+    for ug, uf, aligned in ((g.distance, fh, True), (g.distance, f.distance, True), (g.height, f.distance, False),
+                            (gh, f.distance, False)):
+        if np.all(np.isfinite(ug)) and np.all(np.isfinite(uf)) and float(np.max(np.abs(ug[a] - uf[b]))) <= tol:
+            return np.asarray(ug, np.float64), np.asarray(uf, np.float64), aligned
+    return None
 
 
 def _straight_runs(P: np.ndarray, max_turn_deg: float, window_m: float) -> list[tuple[int, int]]:
@@ -273,7 +323,8 @@ class PathDecomposer:
 
     def __init__(self, spacing_m: float, geodesic_curvature_limit_per_m: float, *,
                  sample_step_m: float | None = None, min_pass_length_m: float | None = None,
-                 max_cells_per_cell: int = 64, developable_tol_rad: float = DEVELOPABLE_TOL_RAD):
+                 max_cells_per_cell: int = 64, developable_tol_rad: float = DEVELOPABLE_TOL_RAD,
+                 min_cell_area_m2: float = 0.0):
         if not (spacing_m and spacing_m > 0 and math.isfinite(spacing_m)):
             raise InputError(f"pass spacing must be > 0 m, got {spacing_m!r}")
         if not (geodesic_curvature_limit_per_m and geodesic_curvature_limit_per_m > 0):
@@ -286,21 +337,30 @@ class PathDecomposer:
             raise InputError("max_cells_per_cell must be >= 1")
         self.max_cells_per_cell = int(max_cells_per_cell)
         self.developable_tol_rad = float(developable_tol_rad)
+        if not (min_cell_area_m2 >= 0 and math.isfinite(min_cell_area_m2)):
+            raise InputError(f"min_cell_area_m2 must be >= 0, got {min_cell_area_m2!r}")
+        self.min_cell_area_m2 = float(min_cell_area_m2)
         #: level-set pieces shorter than this (a corner clipped by a level) are not painted
         self.min_keep_m = 0.25 * self.spacing_m
 
     def parameters(self) -> dict[str, Any]:
-        return {"spacing_m": self.spacing_m, "geodesic_curvature_limit_per_m": self.limit,
-                "sample_step_m": self.sample_step_m, "min_pass_length_m": self.min_pass_length_m,
-                "max_cells_per_cell": self.max_cells_per_cell}
+        out = {"spacing_m": self.spacing_m, "geodesic_curvature_limit_per_m": self.limit,
+               "sample_step_m": self.sample_step_m, "min_pass_length_m": self.min_pass_length_m,
+               "max_cells_per_cell": self.max_cells_per_cell}
+        if self.min_cell_area_m2 > 0:
+            out["min_cell_area_m2"] = self.min_cell_area_m2
+        return out
 
     # ------------------------------------------------------------------ API
     def decompose(self, segmentation: Segmentation, stage: str | None = None,
-                  face_K: np.ndarray | None = None) -> PathDecomposition:
+                  face_K: np.ndarray | None = None, target_faces: np.ndarray | None = None) -> PathDecomposition:
         """Run the stage on ``segmentation`` (its ``topological`` stage by default, else its last).
 
         ``face_K`` : Gaussian curvature per face of the input surface
         (default: from angle defects, ``face_gaussian_curvature``).
+        ``target_faces`` : (m_input,) bool, the paint target (``paint.paint_target``; None: every
+        face): each cell is cut to its target faces first (``paint_target_pieces``) and only those
+        get passes; the stage's ``not_paint_target`` parameter says what was left out.
         """
         if stage is None:
             stage = "topological" if "topological" in segmentation.stage_names else None
@@ -316,18 +376,50 @@ class PathDecomposer:
         self._ctx = {"surface_in": surface_in, "normals_in": surface_normals(surface_in),
                      "parent_face": np.asarray(src.parent_face)}
         heights = src.vertex_fields.get("height")
+        tgt_stage = None
+        if target_faces is not None:
+            tf = np.asarray(target_faces, dtype=bool).reshape(-1)
+            if tf.shape != (surface_in.n_faces,):
+                raise InputError(f"target_faces must have one value per input face ({surface_in.n_faces})")
+            if not tf.all():
+                tgt_stage = tf[np.asarray(src.parent_face)]
         finals: list[_Final] = []
+        left_out: dict[str, Any] = {"cells": [], "faces": 0, "area_m2": 0.0, "fragments": 0,
+                                    "fragment_area_m2": 0.0, "hidden_faces_painted": 0,
+                                    "hidden_area_painted_m2": 0.0}
         for c in range(src.n_cells):
             mask = src.face_labels == c
             if not mask.any():
                 continue
-            sub = src.surface.submesh(mask)
-            h = None if heights is None else np.asarray(heights, dtype=np.float64)[sub.vertex_index]
-            if h is None or not np.all(np.isfinite(h)) or np.ptp(h) <= 0:
-                h = _principal_height(sub.surface)
-            cell_s, vmap = _unpinched(sub.surface)
-            finals.extend(self._cell(_Piece(cell_s, sub.face_index, h[vmap], c, 0), K_stage))
-        return self._assemble(segmentation, src, finals)
+            if tgt_stage is None:
+                parts = [mask]
+            else:
+                parts, rep = paint_target_pieces(src.surface, mask, tgt_stage,
+                                                 hole_area_m2=TINY_PIECE * self.spacing_m ** 2,
+                                                 min_area_m2=TINY_PIECE * self.spacing_m ** 2)
+                left_out["faces"] += rep["faces_left_out"]
+                left_out["area_m2"] += rep["area_left_out_m2"]
+                left_out["hidden_faces_painted"] += rep["hidden_faces_painted"]
+                left_out["hidden_area_painted_m2"] += rep["hidden_area_painted_m2"]
+                left_out["fragments"] += rep["fragments_left_out"]
+                left_out["fragment_area_m2"] += rep["fragment_area_m2"]
+                if not parts:
+                    left_out["cells"].append(int(c))
+            for part in parts:
+                sub = src.surface.submesh(part)
+                h = None if heights is None else np.asarray(heights, dtype=np.float64)[sub.vertex_index]
+                if h is None or not np.all(np.isfinite(h)) or np.ptp(h) <= 0:
+                    h = _principal_height(sub.surface)
+                cell_s, vmap = _unpinched(sub.surface)
+                finals.extend(self._cell(_Piece(cell_s, sub.face_index, h[vmap], c, 0), K_stage))
+        not_target = None
+        if tgt_stage is not None:
+            not_target = dict(left_out, why=(
+                "not paint target ([paint_target]): a cell of the stage before with no target face is left "
+                "out (cells: its ids), a target region of a cell smaller than "
+                f"{TINY_PIECE:g} spacing^2 cut off from the rest by hidden faces is left out (fragments); "
+                "hidden regions of a cell smaller than that inside its target are painted with it"))
+        return self._assemble(segmentation, src, finals, not_target=not_target)
 
     # ------------------------------------------------------------- per cell
     def _cell(self, piece: _Piece, K_stage: np.ndarray) -> list[_Final]:
@@ -351,6 +443,108 @@ class PathDecomposer:
                 raise StageError(STAGE, str(exc).split(": ", 1)[-1], cell=p.topo_cell) from exc
             out.extend(out_p)
             todo.extend(rest)
+        if self.min_cell_area_m2 > 0:
+            out = self._merge_small(out)
+        return out
+
+    # ------------------------------------------------------- small cells
+    def _merge_small(self, finals: list[_Final]) -> list[_Final]:
+        """Path cells of one topological cell smaller than ``min_cell_area_m2`` joined to a
+        neighbouring path cell of the same topological cell, smallest first.
+
+        The curvature splits leave remainders a spacing or two wide beside the band they were cut
+        from.  A small cell joins a neighbour when one field continues across their shared cut
+        (the neighbour's distance from its start curve, or the one the small cell was cut along:
+        ``_continued_field``) and every pass of the union at the neighbour's levels, continued
+        over the union, stays within the geodesic-curvature limit; the union then gets fill
+        passes like any cell (``_final``) and must cover at least what the two covered apart, less
+        ``SMALL_MERGE_COVERAGE_LOSS``.  Neighbours sharing the longest cut are tried first.  A
+        small cell no neighbour takes stays, ``verified: false`` with the reason in ``small``.
+        """
+        out = list(finals)
+        while True:
+            small = [i for i, f in enumerate(out)
+                     if f.surface.area < self.min_cell_area_m2 and "small" not in f.info]
+            if not small:
+                return out
+            i = min(small, key=lambda k: out[k].surface.area)
+            f = out[i]
+            why = f"area {f.surface.area:.4f} m^2 < {self.min_cell_area_m2:.4f} m^2"
+            touching = _touching(out, i)
+            reasons = []
+            done = False
+            for j, pairs in touching:
+                res = self._union(out[j], f, pairs)
+                if isinstance(res, str):
+                    reasons.append(f"cell of {out[j].surface.area:.3f} m^2: {res}")
+                    continue
+                out[j] = res
+                del out[i]
+                done = True
+                break
+            if not done:
+                f.info["verified"] = False
+                f.info["small"] = why + ("; no neighbouring path cell in its topological cell" if not touching
+                                         else "; joined to any neighbour, " + "; ".join(reasons))
+
+    def _union(self, g: _Final, f: _Final, pairs: np.ndarray):
+        """The union of path cell ``g`` and the small cell ``f`` that touches it (``pairs`` (k, 2):
+        vertex of ``g``, vertex of ``f`` at the same place) as one ``_Final``, or the reason it
+        is not one."""
+        field = _continued_field(g, f, pairs, 0.05 * self.spacing_m)
+        if field is None:
+            return "no field continues across the cut between them"
+        ug, uf, aligned = field
+        ng = g.surface.n_vertices
+        vmap_f = np.arange(f.surface.n_vertices) + ng
+        vmap_f[pairs[:, 1]] = pairs[:, 0]
+        V = np.concatenate([g.surface.vertices, f.surface.vertices])
+        F = np.concatenate([g.surface.faces, vmap_f[f.surface.faces]])
+        used = np.zeros(len(V), dtype=bool)
+        used[F.ravel()] = True
+        new = np.cumsum(used) - 1
+        u = np.concatenate([ug, uf])[used]
+        h = np.concatenate([g.height, f.height])[used]
+        s0 = Surface(V[used], new[F], name=g.surface.name)
+        s, vm = _unpinched(s0)
+        u, h = u[vm], h[vm]
+        tf = np.concatenate([g.topo_face, f.topo_face])
+        sp = self.spacing_m
+        lo, hi = float(u.min()), float(u.max())
+        regular = [q.level_m for q in g.passes if not q.fill]
+        if aligned and regular:  # the neighbour's own levels, continued over the union
+            L0 = float(regular[0])
+            levels = L0 + sp * np.arange(math.floor((lo - L0) / sp + 0.5), math.ceil((hi - L0) / sp - 0.5) + 1)
+            levels = levels[(levels > lo) & (levels < hi)]
+            if not len(levels):
+                levels = centred_levels(lo, hi, sp)
+        else:
+            levels = centred_levels(lo, hi, sp)
+        ex = PassExtractor(s, self.sample_step_m, min_length_m=self.min_keep_m, normals=self._normals(s, tf),
+                           curvature_step_m=self._curvature_step())
+        passes = [q for L in levels for q in ex.passes_at(u, float(L))]
+        worst = max((abs(q.mean_geodesic_curvature_per_m) for q in passes if q.length_m >= self.min_pass_length_m),
+                    default=0.0)
+        info = dict(g.info, limit_reached=False, split_low_m=None, split_high_m=None,
+                    distance_min_m=lo, distance_max_m=hi,
+                    absorbed_small_cells=int(g.info.get("absorbed_small_cells", 0))
+                    + int(f.info.get("absorbed_small_cells", 0)) + 1)
+        if passes and worst <= self.limit:
+            how = "the neighbour's passes continued over it"
+        else:
+            # the continued passes bend too much (why the cell was cut): the neighbour's own passes
+            # stay as they are and the small cell's area is covered by fill passes within the limit
+            passes = [q for q in g.passes if not q.fill]
+            if not passes:
+                return f"the union's passes bend {worst:.3f} 1/m > the limit {self.limit:g} 1/m"
+            how = (f"the neighbour's passes, fill passes over it (continued they bend {worst:.3f} 1/m > "
+                   f"{self.limit:g} 1/m)")
+        out = self._final(s, tf, h, u, passes, g.start_curve, dict(info, small_cell_merge=how), ex)
+        before = (g.info["band_coverage"] * g.surface.area + f.info["band_coverage"] * f.surface.area) / (
+            g.surface.area + f.surface.area)
+        if out.info["band_coverage"] < before - SMALL_MERGE_COVERAGE_LOSS:
+            return (f"{how}: they cover {out.info['band_coverage']:.1%} of the union, the two cells "
+                    f"{before:.1%}")
         return out
 
     def _along_axes(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
@@ -478,7 +672,7 @@ class PathDecomposer:
             passes = [ps for i in range(n) for ps in (by_level[i] if i in by_level else ex.passes_at(d, float(levels[i])))]
             info = dict(base_info, split_low_m=None, split_high_m=None,
                         distance_min_m=float(d.min()), distance_max_m=float(d.max()))
-            return [self._final(s, p.topo_face, h, d, passes, sc.curve.points, info, ex)], []
+            return [self._final(s, p.topo_face, h, d, passes, sc.curve.points, info, ex, piece_height=p.height)], []
         return self._split(p, s, h, d, levels[k_lo:k_hi + 1], split_lo, split_hi, sc, base_info)
 
     def _split(self, p: _Piece, s: Surface, h, d, kept_levels, split_lo, split_hi, sc, base_info):
@@ -548,7 +742,8 @@ class PathDecomposer:
                 rest.append(_Piece(piece_s, tf2[faces], d2[verts], p.topo_cell, p.generation + 1))
         return finals, rest
 
-    def _final(self, s: Surface, topo_face, h, d, passes, start_pts, info, ex: PassExtractor) -> _Final:
+    def _final(self, s: Surface, topo_face, h, d, passes, start_pts, info, ex: PassExtractor,
+               piece_height=None) -> _Final:
         dropped = 0
         if not info.get("limit_reached"):
             # only the level next to the start curve is kept whatever its curvature; a piece of it
@@ -567,7 +762,8 @@ class PathDecomposer:
                     max_abs_mean_geodesic_curvature_per_m=float(max(kappa)) if kappa else 0.0,
                     band_coverage=float(s.face_areas[cov].sum() / max(s.area, 1e-300)))
         return _Final(s, np.asarray(topo_face, np.int64), np.asarray(h, np.float64), np.asarray(d, np.float64),
-                      passes, np.asarray(start_pts, np.float64), info)
+                      passes, np.asarray(start_pts, np.float64), info,
+                      None if piece_height is None else np.asarray(piece_height, np.float64))
 
     def _clipped_pieces(self, values: np.ndarray, levels, near: np.ndarray, ex: PassExtractor,
                         distance: np.ndarray) -> list[Pass]:
@@ -746,9 +942,10 @@ class PathDecomposer:
         return out
 
     # ------------------------------------------------------------- assembly
-    def _assemble(self, segmentation: Segmentation, src: StageResult, finals: list[_Final]) -> PathDecomposition:
+    def _assemble(self, segmentation: Segmentation, src: StageResult, finals: list[_Final],
+                  not_target: dict | None = None) -> PathDecomposition:
         if not finals:
-            raise StageError(STAGE, "no cells to plan")
+            raise StageError(STAGE, "no cells to plan" + (" in the paint target" if not_target else ""))
         Vs, Fs, labels, topo_faces, dist, hgt = [], [], [], [], [], []
         off = 0
         infos = []
@@ -769,7 +966,8 @@ class PathDecomposer:
         tf = np.concatenate(topo_faces)
         stage = StageResult.from_labels(
             STAGE, surf, np.concatenate(labels), src.parent_face[tf],
-            parent_labels=src.face_labels[tf], cell_info=infos, parameters=self.parameters(),
+            parent_labels=src.face_labels[tf], cell_info=infos,
+            parameters=dict(self.parameters(), **({"not_paint_target": not_target} if not_target else {})),
             vertex_fields={"distance": np.concatenate(dist), "height": np.concatenate(hgt)}, cuts_surface=True)
         return PathDecomposition(segmentation=segmentation.with_stage(stage), stage=stage, passes=tuple(passes),
                                  start_curves=tuple(starts))

@@ -363,13 +363,20 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     if config.planner == "raster":
         from .raster import raster_passes
 
-        rp = raster_passes(surface, p["spacing_m"], p["sample_step_m"])
+        partial = target_faces is not None and not target_faces.all()
+        rp = raster_passes(surface, p["spacing_m"], p["sample_step_m"], faces=target_faces if partial else None)
         passes = list(rp.passes)
         cell_ids = sorted({ps.cell for ps in passes})
         seg_out = None
         p["raster_axis"] = rp.axis.tolist()
         cover_surface, cover_labels = surface, surface.face_components
-        cell_meta = {c: {"area_m2": float(surface.face_areas[surface.face_components == c].sum()), "parent": None}
+        if partial:  # the cells are the target faces of each component (their borders with hidden faces free)
+            sub = surface.submesh(target_faces)
+            cover_surface, cover_labels = sub.surface, np.asarray(surface.face_components)[sub.face_index]
+            out_faces = ~target_faces
+            extra_stats["not_paint_target"] = {"faces": int(out_faces.sum()),
+                                               "area_m2": float(surface.face_areas[out_faces].sum())}
+        cell_meta = {c: {"area_m2": float(cover_surface.face_areas[cover_labels == c].sum()), "parent": None}
                      for c in cell_ids}
     else:
         from .path_stage import PathDecomposer
@@ -383,18 +390,28 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         if (segmentation.surface.n_vertices, segmentation.surface.n_faces) != (surface.n_vertices, surface.n_faces):
             raise InputError("the segmentation was made from another surface "
                              f"({segmentation.surface.n_faces} faces, the surface has {surface.n_faces})")
+        # path cells smaller than the segmentation's smallest cell (the spray footprint) join a neighbour
+        src_params = segmentation.stage("topological").parameters if "topological" in segmentation.stage_names else {}
+        min_area = float(src_params.get("min_cell_area_m2_used") or 0.0)
         dec = PathDecomposer(p["spacing_m"], p["geodesic_curvature_limit_per_m"], sample_step_m=p["sample_step_m"],
                              min_pass_length_m=p["min_pass_length_m"],
-                             max_cells_per_cell=p["max_cells_per_cell"]).decompose(segmentation)
+                             max_cells_per_cell=p["max_cells_per_cell"], min_cell_area_m2=min_area).decompose(
+            segmentation, target_faces=target_faces)
         passes = list(dec.passes)
         seg_out = dec.segmentation
         start_curves = dec.start_curves
         st = dec.stage
         cell_ids = [c.id for c in st.cells]
         cover_surface, cover_labels = st.surface, st.face_labels
+        if "not_paint_target" in st.parameters:
+            nt = st.parameters["not_paint_target"]
+            extra_stats["not_paint_target"] = {k: nt[k] for k in ("faces", "area_m2", "fragments", "fragment_area_m2")}
+            extra_stats["not_paint_target"]["topological_cells"] = len(nt["cells"])
+            extra_stats["not_paint_target"]["input_faces"] = int(surface.n_faces - len(np.unique(st.parent_face)))
         cell_meta = {c.id: {"area_m2": c.area_m2, "parent": c.parent, **{k: c.info.get(k) for k in (
             "generation", "split_low_m", "split_high_m", "curvature_weight", "start_curve_length_m",
-            "fill_passes", "limit_reached")}} for c in st.cells}
+            "fill_passes", "limit_reached")}, **{k: c.info[k] for k in (
+            "absorbed_small_cells", "verified", "small") if k in c.info}} for c in st.cells}
     if not passes:
         raise InputError("the planner found no passes on this surface")
     ctx = PassContext(surface, cover_surface, cover_labels, p, spray, target_faces=target_faces)
@@ -433,7 +450,9 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
                  pass_length_m=float(sum(q.length_m for q in painted)))
     from .cycle_bound import cycle_bound
 
-    stats.update(cycle_bound(surface.area, p["spacing_m"], p["speed_m_s"], traj.duration_s))
+    painted_area = (surface.area if target_faces is None or target_faces.all()
+                    else float(surface.face_areas[target_faces].sum()))
+    stats.update(cycle_bound(painted_area, p["spacing_m"], p["speed_m_s"], traj.duration_s))
     return PlanResult(trajectory=traj, segmentation=seg_out, passes=tuple(painted), cells=tuple(cells_out),
                       parameters=p, planner=config.planner, start_curves=tuple(start_curves), stats=stats,
                       modifiers=ctx.report)

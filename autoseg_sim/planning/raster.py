@@ -58,14 +58,31 @@ def longest_axis(surface: Surface) -> np.ndarray:
     return a
 
 
-def raster_passes(surface: Surface, spacing_m: float, sample_step_m: float, axis=None) -> RasterPasses:
-    """Slice ``surface`` by planes normal to ``axis`` (default: the longest bounding-box axis)."""
+def raster_passes(surface: Surface, spacing_m: float, sample_step_m: float, axis=None,
+                  faces: np.ndarray | None = None) -> RasterPasses:
+    """Slice ``surface`` by planes normal to ``axis`` (default: the longest bounding-box axis).
+
+    ``faces`` : (m,) bool, the faces to slice (the paint target; None: every face).  The planes are
+    centred over those faces' extent along the axis (still the whole body's longest axis), pieces
+    of the slices lie on those faces only, and each pass's cell is the component of the whole
+    surface it lies on.  The tool normals are the whole surface's fitted normals.
+    """
+    if faces is not None:
+        faces = np.asarray(faces, dtype=bool)
+        if faces.shape != (surface.n_faces,):
+            raise InputError(f"faces must be a bool mask of the {surface.n_faces} faces, got {faces.shape}")
+        if not faces.any():
+            raise InputError("no face to slice")
+        if faces.all():
+            faces = None
     if not (spacing_m and spacing_m > 0):
         raise InputError(f"pass spacing must be > 0 m, got {spacing_m!r}")
     a = longest_axis(surface) if axis is None else np.asarray(axis, dtype=np.float64)
     if a.shape != (3,) or not np.linalg.norm(a) > 0:
         raise InputError("raster axis must be a non-zero 3-vector")
     a = a / np.linalg.norm(a)
+    if faces is not None:
+        return _target_raster(surface, spacing_m, sample_step_m, a, faces)
     g = surface.vertices @ a
     used = surface.referenced
     levels = centred_levels(float(g[used].min()), float(g[used].max()), spacing_m)
@@ -80,4 +97,25 @@ def raster_passes(surface: Surface, spacing_m: float, sample_step_m: float, axis
         for p in ex.passes_at(g, float(L)):
             _, j = tree.query(p.points[len(p.points) // 2])
             out.append(p.with_cell(int(comp_v[used_idx[j]])))
+    return RasterPasses(passes=tuple(out), axis=a, levels=levels, component_of_vertex=comp_v)
+
+
+def _target_raster(surface: Surface, spacing_m: float, sample_step_m: float, a: np.ndarray,
+                   faces: np.ndarray) -> RasterPasses:
+    """``raster_passes`` restricted to ``faces`` (bool (m,)): the slices of their submesh."""
+    sub = surface.submesh(faces)
+    ts, vi = sub.surface, np.asarray(sub.vertex_index)
+    g = ts.vertices @ a
+    levels = centred_levels(float(g.min()), float(g.max()), spacing_m)
+    ex = PassExtractor(ts, sample_step_m, min_length_m=0.25 * spacing_m, normals=surface_normals(surface)[vi])
+    comp_v = np.zeros(surface.n_vertices, dtype=np.int64)
+    for i in range(3):
+        comp_v[surface.faces[:, i]] = surface.face_components
+    comp_t = comp_v[vi]
+    tree = cKDTree(ts.vertices)
+    out = []
+    for L in levels:
+        for p in ex.passes_at(g, float(L)):
+            _, j = tree.query(p.points[len(p.points) // 2])
+            out.append(p.with_cell(int(comp_t[j])))
     return RasterPasses(passes=tuple(out), axis=a, levels=levels, component_of_vertex=comp_v)

@@ -254,13 +254,18 @@ class StageResult:
         )
 
     def labels_on_input(self, n_input_faces: int) -> np.ndarray:
-        """(m_input,) cell id per *input* face: the cell holding most of that face's area."""
+        """(m_input,) cell id per *input* face: the cell holding most of that face's area, -1 for an
+        input face no cell holds (the path stage leaves out faces that are not paint target)."""
         if not self.cuts_surface:
             return np.asarray(self.face_labels)
         k = self.n_cells
         key = self.parent_face * k + self.face_labels
-        w = np.bincount(key, weights=self.surface.face_areas, minlength=n_input_faces * k)
-        return np.argmax(w.reshape(n_input_faces, k), axis=1).astype(np.int64)
+        w = np.bincount(key, weights=self.surface.face_areas, minlength=n_input_faces * k).reshape(n_input_faces, k)
+        out = np.argmax(w, axis=1).astype(np.int64)
+        held = np.zeros(n_input_faces, dtype=bool)
+        held[self.parent_face] = True
+        out[~held] = -1
+        return out
 
     def summary(self) -> dict[str, Any]:
         areas = np.array([c.area_m2 for c in self.cells])
