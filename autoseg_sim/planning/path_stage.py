@@ -372,6 +372,7 @@ class PathDecomposer:
         if K_in.shape != (surface_in.n_faces,):
             raise InputError(f"face_K must have one value per input face ({surface_in.n_faces})")
         K_stage = K_in[src.parent_face]
+        self._K_stage = K_stage
         # tool normals: quadric-fit normals of the input surface, carried to the pieces
         self._ctx = {"surface_in": surface_in, "normals_in": surface_normals(surface_in),
                      "parent_face": np.asarray(src.parent_face)}
@@ -487,14 +488,42 @@ class PathDecomposer:
                 f.info["small"] = why + ("; no neighbouring path cell in its topological cell" if not touching
                                          else "; joined to any neighbour, " + "; ".join(reasons))
 
+    def _replanned_union(self, s: Surface, tf: np.ndarray, g: _Final, before: float, absorbed: int):
+        """The union ``s`` of path cell ``g`` and a small cell no field continues into, planned
+        anew as one cell (a start curve of its own along each principal axis in turn, no split):
+        the first whose passes all stay within the limit and cover at least ``before`` (less
+        ``SMALL_MERGE_COVERAGE_LOSS``), or the reason there is none."""
+        why = []
+        for axis in (1, 0):
+            q = _Piece(s, tf, _principal_height(s, axis), g.info.get("topological_cell", -1), 0)
+            try:
+                out, rest = self._piece(q, self._K_stage, allow_split=False)
+            except (StageError, InputError) as exc:
+                why.append(f"axis {axis}: {exc}")
+                continue
+            if rest or len(out) != 1:
+                continue
+            u = out[0]
+            worst = max((abs(p.mean_geodesic_curvature_per_m) for p in u.passes
+                         if p.length_m >= self.min_pass_length_m), default=0.0)
+            if worst > self.limit:
+                why.append(f"planned anew along axis {axis} its passes bend {worst:.3f} 1/m > {self.limit:g} 1/m")
+                continue
+            if u.info["band_coverage"] < before - SMALL_MERGE_COVERAGE_LOSS:
+                why.append(f"planned anew along axis {axis} its passes cover {u.info['band_coverage']:.1%}, "
+                           f"the two cells {before:.1%}")
+                continue
+            u.info.update(absorbed_small_cells=absorbed, limit_reached=False,
+                          small_cell_merge=f"no field continues across the cut: the union planned anew along "
+                                           f"its principal axis {axis}")
+            return u
+        return "no field continues across the cut between them; " + "; ".join(why)
+
     def _union(self, g: _Final, f: _Final, pairs: np.ndarray):
         """The union of path cell ``g`` and the small cell ``f`` that touches it (``pairs`` (k, 2):
         vertex of ``g``, vertex of ``f`` at the same place) as one ``_Final``, or the reason it
         is not one."""
         field = _continued_field(g, f, pairs, 0.05 * self.spacing_m)
-        if field is None:
-            return "no field continues across the cut between them"
-        ug, uf, aligned = field
         ng = g.surface.n_vertices
         vmap_f = np.arange(f.surface.n_vertices) + ng
         vmap_f[pairs[:, 1]] = pairs[:, 0]
@@ -503,12 +532,17 @@ class PathDecomposer:
         used = np.zeros(len(V), dtype=bool)
         used[F.ravel()] = True
         new = np.cumsum(used) - 1
-        u = np.concatenate([ug, uf])[used]
-        h = np.concatenate([g.height, f.height])[used]
         s0 = Surface(V[used], new[F], name=g.surface.name)
         s, vm = _unpinched(s0)
-        u, h = u[vm], h[vm]
         tf = np.concatenate([g.topo_face, f.topo_face])
+        before = (g.info["band_coverage"] * g.surface.area + f.info["band_coverage"] * f.surface.area) / (
+            g.surface.area + f.surface.area)
+        absorbed = int(g.info.get("absorbed_small_cells", 0)) + int(f.info.get("absorbed_small_cells", 0)) + 1
+        if field is None:
+            return self._replanned_union(s, tf, g, before, absorbed)
+        ug, uf, aligned = field
+        u = np.concatenate([ug, uf])[used][vm]
+        h = np.concatenate([g.height, f.height])[used][vm]
         sp = self.spacing_m
         lo, hi = float(u.min()), float(u.max())
         regular = [q.level_m for q in g.passes if not q.fill]
@@ -526,9 +560,7 @@ class PathDecomposer:
         worst = max((abs(q.mean_geodesic_curvature_per_m) for q in passes if q.length_m >= self.min_pass_length_m),
                     default=0.0)
         info = dict(g.info, limit_reached=False, split_low_m=None, split_high_m=None,
-                    distance_min_m=lo, distance_max_m=hi,
-                    absorbed_small_cells=int(g.info.get("absorbed_small_cells", 0))
-                    + int(f.info.get("absorbed_small_cells", 0)) + 1)
+                    distance_min_m=lo, distance_max_m=hi, absorbed_small_cells=absorbed)
         if passes and worst <= self.limit:
             how = "the neighbour's passes continued over it"
         else:
@@ -540,8 +572,6 @@ class PathDecomposer:
             how = (f"the neighbour's passes, fill passes over it (continued they bend {worst:.3f} 1/m > "
                    f"{self.limit:g} 1/m)")
         out = self._final(s, tf, h, u, passes, g.start_curve, dict(info, small_cell_merge=how), ex)
-        before = (g.info["band_coverage"] * g.surface.area + f.info["band_coverage"] * f.surface.area) / (
-            g.surface.area + f.surface.area)
         if out.info["band_coverage"] < before - SMALL_MERGE_COVERAGE_LOSS:
             return (f"{how}: they cover {out.info['band_coverage']:.1%} of the union, the two cells "
                     f"{before:.1%}")

@@ -214,3 +214,41 @@ def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
     area = np.array([c["area_m2"] for c in r.cells])
     cov = np.array([c["band_coverage"] for c in r.cells])
     assert (area * cov).sum() / area.sum() > 0.9
+
+
+# ------------------------------------------------------------------ small path cells
+def test_small_side_caps_join_the_middle_or_are_flagged(cap, cap_decompositions):
+    """k R = 1: the side caps beyond the split at R atan(k R) are half spherical caps of area
+    pi R^2 (1 - sin(atan(k R))) = 0.230 m^2 (within a spacing of the split).  With a smallest cell
+    of 0.3 m^2 each joins the middle cell when the union's passes stay within the limit and cover
+    it as well as the two did, else it stays flagged; no face is lost either way."""
+    from autoseg_sim.planning.path_stage import SMALL_MERGE_COVERAGE_LOSS
+
+    limit = 1.0 / R
+    before = cap_decompositions[1.0]
+    areas = sorted(c.area_m2 for c in before.stage.cells)
+    lo = np.pi * R ** 2 * (1 - np.sin(np.arctan(1.0) + SPACING / R))
+    hi = np.pi * R ** 2 * (1 - np.sin(np.arctan(1.0) - SPACING / R))
+    assert len(areas) == 3 and all(lo <= a <= hi for a in areas[:2]) and areas[2] > 0.3
+    seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
+    dec = PathDecomposer(SPACING, limit, min_cell_area_m2=0.3).decompose(seg)
+    st = dec.stage
+    assert abs(st.surface.area - cap.area) < 1e-9 * cap.area
+    merged = sum(c.info.get("absorbed_small_cells", 0) for c in st.cells)
+    assert st.n_cells == 3 - merged
+    for c in st.cells:
+        if c.area_m2 < 0.3:
+            assert c.info["verified"] is False and c.info["small"].startswith("area ")
+        else:
+            assert "small" not in c.info
+    for p in dec.passes:
+        if p.length_m >= SPACING:
+            assert abs(p.mean_geodesic_curvature_per_m) <= limit + 1e-9
+    cov_before = sum(c.info["band_coverage"] * c.area_m2 for c in before.stage.cells) / cap.area
+    cov_after = sum(c.info["band_coverage"] * c.area_m2 for c in st.cells) / cap.area
+    assert cov_after >= cov_before - SMALL_MERGE_COVERAGE_LOSS
+
+
+def test_small_cell_merge_is_off_by_default(cap_decompositions):
+    assert "min_cell_area_m2" not in cap_decompositions[1.0].stage.parameters
+    assert not any("small" in c.info for c in cap_decompositions[1.0].stage.cells)

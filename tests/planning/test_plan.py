@@ -426,3 +426,56 @@ def test_tapering_fork_is_covered_within_the_limit(axis):
     P = np.concatenate([p.points for p in r.passes])
     assert ClearanceChecker(s, 0.1).distance(P).max() < 1e-6  # on the strip, never off its edge
     assert any(p.fill for p in r.passes)
+
+
+# ------------------------------------------------------------------ paint target
+@pytest.fixture(scope="module")
+def nested_body():
+    """A closed body with a hidden closed part inside (two nested spheres), the outer one the
+    paint target, and its segmentation."""
+    from autoseg_sim.geometry.primitives import sphere
+    from autoseg_sim.segmentation.pipeline import segment
+
+    Vo, Fo = sphere(0.6, 0.1)
+    Vi, Fi = sphere(0.3, 0.1)
+    s = Surface(np.r_[Vo, Vi], np.r_[Fo, Fi + len(Vo)])
+    target = np.r_[np.ones(len(Fo), bool), np.zeros(len(Fi), bool)]
+    return s, target, segment(s)
+
+
+@pytest.mark.parametrize("planner", ["hierarchical", "raster"])
+def test_no_pass_lies_on_a_hidden_part(nested_body, planner):
+    s, target, seg = nested_body
+    r = plan_with_modifiers(s, seg if planner == "hierarchical" else None, PlanConfig(planner=planner),
+                            target_faces=target)
+    pts = np.concatenate([p.points for p in r.passes])
+    assert np.linalg.norm(pts, axis=1).min() > 0.58  # all on the outer sphere (chord sag < 1 cm)
+    tr = r.trajectory
+    sprayed = np.linalg.norm(tr.world_from_tool[tr.spray_on][:, :3, 3], axis=1)
+    assert sprayed.min() > 0.6  # the bell sprays from outside the body
+    outer_area = float(s.face_areas[target].sum())
+    assert abs(r.stats["painted_area_m2"] - outer_area) < 1e-9
+    assert abs(sum(c["area_m2"] for c in r.cells) - outer_area) < 1e-6 * outer_area
+    left = r.stats["not_paint_target"]
+    assert abs(left["area_m2"] - float(s.face_areas[~target].sum())) < 1e-6
+    if planner == "hierarchical":
+        labels = r.segmentation.final.labels_on_input(s.n_faces)
+        assert (labels[~target] == -1).all() and (labels[target] >= 0).all()
+        topo = seg.stage("topological")
+        inner_cells = {int(c) for c in np.unique(topo.face_labels[~target[topo.parent_face]])}
+        outer_cells = {int(c) for c in np.unique(topo.face_labels[target[topo.parent_face]])}
+        assert inner_cells.isdisjoint(outer_cells)
+        assert set(r.segmentation.final.parameters["not_paint_target"]["cells"]) == inner_cells
+        assert {c.parent for c in r.segmentation.final.cells} <= outer_cells
+
+
+@pytest.mark.parametrize("planner", ["hierarchical", "raster"])
+def test_every_face_target_plans_as_before(cap, planner):
+    """A generated scene is paint target everywhere: its plan is the plan without a target."""
+    seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
+    cfg = PlanConfig(planner=planner, spacing_m=0.05, speed_m_s=SPEED)
+    a = plan_with_modifiers(cap, seg, cfg)
+    b = plan_with_modifiers(cap, seg, cfg, target_faces=np.ones(cap.n_faces, bool))
+    assert a.to_json() == b.to_json()
+    assert np.array_equal(a.trajectory.time_s, b.trajectory.time_s)
+    assert np.array_equal(a.trajectory.world_from_tool, b.trajectory.world_from_tool)

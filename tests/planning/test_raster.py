@@ -48,3 +48,39 @@ def test_plane_raster_count_and_straightness():
     assert max(abs(p.mean_geodesic_curvature_per_m) for p in r.passes) < 1e-9
     with pytest.raises(InputError):
         raster_passes(s, 0.0, 0.02)
+
+
+# ------------------------------------------------------------------ paint target
+def _nested_spheres(edge=0.08):
+    from autoseg_sim.geometry.primitives import sphere
+
+    Vo, Fo = sphere(0.6, edge)
+    Vi, Fi = sphere(0.3, edge)
+    s = Surface(np.r_[Vo, Vi], np.r_[Fo, Fi + len(Vo)])
+    target = np.r_[np.ones(len(Fo), bool), np.zeros(len(Fi), bool)]  # the inner sphere is hidden
+    return s, target, Surface(Vo, Fo)
+
+
+def test_target_faces_are_sliced_alone():
+    """A body with a hidden part inside: the slices of the target are the slices of the outer sphere
+    alone (the same planes, the same pieces), none lies on the inner one."""
+    s, target, outer = _nested_spheres()
+    r = raster_passes(s, spacing_m=0.1, sample_step_m=0.02, faces=target)
+    alone = raster_passes(outer, spacing_m=0.1, sample_step_m=0.02)
+    assert np.array_equal(r.levels, alone.levels)
+    assert len(r.passes) == len(alone.passes) > 5
+    for p, q in zip(r.passes, alone.passes):
+        assert np.array_equal(p.points, q.points)
+    radius = np.linalg.norm(np.concatenate([p.points for p in r.passes]), axis=1)
+    assert radius.min() > 0.59  # chord sag of 8 cm edges on R = 0.6 m is < 2 mm
+    assert {p.cell for p in r.passes} == {int(s.face_components[0])}
+
+
+def test_every_face_target_is_the_whole_surface_slicer():
+    s, _, _ = _nested_spheres()
+    a = raster_passes(s, spacing_m=0.1, sample_step_m=0.02)
+    b = raster_passes(s, spacing_m=0.1, sample_step_m=0.02, faces=np.ones(s.n_faces, bool))
+    assert len(a.passes) == len(b.passes)
+    assert all(np.array_equal(p.points, q.points) and p.cell == q.cell for p, q in zip(a.passes, b.passes))
+    with pytest.raises(InputError):
+        raster_passes(s, spacing_m=0.1, sample_step_m=0.02, faces=np.zeros(s.n_faces, bool))
