@@ -57,6 +57,26 @@ pieces, starting with the cell itself:
    small it joins the remainder, which would then be planned again
    forever) is accepted unsplit, with all its passes (``limit_reached``).
 
+8. Small cells (``min_cell_area_m2 > 0``; ``plan`` sets it to the
+   segmentation's smallest cell, the spray footprint): the splits leave
+   remainders a spacing or two wide.  Smallest first, a path cell under the
+   threshold joins a neighbouring path cell of its topological cell (longest
+   shared cut first) when the union's passes all stay within the curvature
+   limit and cover it as well as the two did (``_merge_small``).  Where a
+   field continues across the cut (the small cell is a remainder cut from
+   the neighbour, or the other way round): the neighbour's passes continued
+   over it, or, where those bend too much (why it was cut), both cells' own
+   passes, which run the same way, painted as one cell (the film as before).
+   Where none continues: the union planned anew along a principal axis.  A
+   cell no neighbour takes stays, ``verified: false`` with the reason in
+   ``small``.
+
+Only the paint target gets passes (``decompose(target_faces=...)``): each
+topological cell is first cut to its target faces (``target_pieces``:
+hidden specks inside the target stay, hidden regions are left out, each
+visible piece is planned on its own); a cell with no target face is left
+out, and the stage's ``not_paint_target`` parameter says what was.
+
 Level-set pieces shorter than a quarter spacing (a cell corner clipped by a
 level) are not passes.
 
@@ -456,10 +476,11 @@ class PathDecomposer:
         The curvature splits leave remainders a spacing or two wide beside the band they were cut
         from.  A small cell joins a neighbour when one field continues across their shared cut
         (the neighbour's distance from its start curve, or the one the small cell was cut along:
-        ``_continued_field``) and every pass of the union at the neighbour's levels, continued
-        over the union, stays within the geodesic-curvature limit; the union then gets fill
-        passes like any cell (``_final``) and must cover at least what the two covered apart, less
-        ``SMALL_MERGE_COVERAGE_LOSS``.  Neighbours sharing the longest cut are tried first.  A
+        ``_continued_field``): with the neighbour's passes continued over the union when every one
+        stays within the geodesic-curvature limit and, with fill passes (``_final``), they cover at
+        least what the two covered apart, less ``SMALL_MERGE_COVERAGE_LOSS``; else with both cells'
+        own passes (``_joined``).  When no field continues, the union planned anew must pass the
+        same tests (``_replanned_union``).  Neighbours sharing the longest cut are tried first.  A
         small cell no neighbour takes stays, ``verified: false`` with the reason in ``small``.
         """
         out = list(finals)
@@ -559,23 +580,45 @@ class PathDecomposer:
         passes = [q for L in levels for q in ex.passes_at(u, float(L))]
         worst = max((abs(q.mean_geodesic_curvature_per_m) for q in passes if q.length_m >= self.min_pass_length_m),
                     default=0.0)
-        info = dict(g.info, limit_reached=False, split_low_m=None, split_high_m=None,
-                    distance_min_m=lo, distance_max_m=hi, absorbed_small_cells=absorbed)
+        info = dict(g.info, limit_reached=bool(g.info.get("limit_reached") or f.info.get("limit_reached")),
+                    split_low_m=None, split_high_m=None, distance_min_m=lo, distance_max_m=hi, absorbed_small_cells=absorbed)
         if passes and worst <= self.limit:
             how = "the neighbour's passes continued over it"
-        else:
-            # the continued passes bend too much (why the cell was cut): the neighbour's own passes
-            # stay as they are and the small cell's area is covered by fill passes within the limit
-            passes = [q for q in g.passes if not q.fill]
-            if not passes:
-                return f"the union's passes bend {worst:.3f} 1/m > the limit {self.limit:g} 1/m"
-            how = (f"the neighbour's passes, fill passes over it (continued they bend {worst:.3f} 1/m > "
-                   f"{self.limit:g} 1/m)")
-        out = self._final(s, tf, h, u, passes, g.start_curve, dict(info, small_cell_merge=how), ex)
-        if out.info["band_coverage"] < before - SMALL_MERGE_COVERAGE_LOSS:
-            return (f"{how}: they cover {out.info['band_coverage']:.1%} of the union, the two cells "
-                    f"{before:.1%}")
-        return out
+            out = self._final(s, tf, h, u, passes, g.start_curve, dict(info, small_cell_merge=how), ex)
+            if out.info["band_coverage"] >= before - SMALL_MERGE_COVERAGE_LOSS:
+                return out
+        # continued, the passes bend too much (why the cell was cut): both keep their own passes,
+        # which run the same way (the field continues across the cut), painted as one cell
+        return self._joined(s, tf, h, u, g, f, aligned, dict(info, small_cell_merge=(
+            f"both cells' own passes kept, painted as one (continued over it the neighbour's passes bend "
+            f"{worst:.3f} 1/m > {self.limit:g} 1/m)")))
+
+    def _joined(self, s: Surface, tf, h, u, g: _Final, f: _Final, aligned: bool, info: dict) -> _Final:
+        """The union ``s`` of ``g`` and ``f`` painted with both cells' own passes, each pass's
+        level re-expressed in the union's field ``u`` (the mean of ``u`` at the pass's nearest
+        vertices) so the linking paints them in order across the cut (``g``'s keep theirs when
+        ``u`` is ``g``'s distance)."""
+        from dataclasses import replace
+
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(s.vertices)
+
+        def relevel(q: Pass) -> Pass:
+            _, k = tree.query(q.points)
+            return replace(q, level_m=float(np.mean(u[k])))
+
+        passes = (list(g.passes) if aligned else [relevel(q) for q in g.passes]) + [relevel(q) for q in f.passes]
+        passes = sorted(passes, key=lambda ps: (ps.level_m, -ps.length_m))
+        kappa = [abs(ps.mean_geodesic_curvature_per_m) for ps in passes if ps.length_m >= self.min_pass_length_m]
+        cov = covered_faces(s, passes, self.spacing_m, self.sample_step_m)
+        info = dict(info, passes=len(passes), fill_passes=int(sum(ps.fill for ps in passes)),
+                    dropped_over_limit=int(g.info.get("dropped_over_limit", 0)) + int(f.info.get("dropped_over_limit", 0)),
+                    pass_length_m=float(sum(ps.length_m for ps in passes)),
+                    max_abs_mean_geodesic_curvature_per_m=float(max(kappa)) if kappa else 0.0,
+                    band_coverage=float(s.face_areas[cov].sum() / max(s.area, 1e-300)))
+        return _Final(s, np.asarray(tf, np.int64), np.asarray(h, np.float64), np.asarray(u, np.float64), passes,
+                      np.asarray(g.start_curve, np.float64), info)
 
     def _along_axes(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
         """``(axis, finals, rest)`` of the piece planned along each of its principal axes in turn

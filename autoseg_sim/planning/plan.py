@@ -12,6 +12,13 @@ Two planners (``PlanConfig.planner``):
     No segmentation: parallel plane slices across the whole surface
     (``raster.raster_passes``).
 
+Either lays passes on the paint target only (``target_faces``, from
+``[paint_target]``; default every face): the path stage cuts each cell to its
+target faces (``path_stage``, ``target_pieces``), the raster slices only the
+target faces (``raster.raster_passes(faces=...)``); the hidden faces stay part
+of the body for the clearance of turns and air moves.  ``plan.json`` lists
+the planned cells and, in its totals, what was left out (``not_paint_target``).
+
 The passes of either then go through the same chain of pass modifiers
 (``pass_modifiers``, options in the ``[path]`` table, ``path_config``):
 paint past the free edges of the body (``free_edges``) and set the pass

@@ -220,8 +220,9 @@ def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
 def test_small_side_caps_join_the_middle_or_are_flagged(cap, cap_decompositions):
     """k R = 1: the side caps beyond the split at R atan(k R) are half spherical caps of area
     pi R^2 (1 - sin(atan(k R))) = 0.230 m^2 (within a spacing of the split).  With a smallest cell
-    of 0.3 m^2 each joins the middle cell when the union's passes stay within the limit and cover
-    it as well as the two did, else it stays flagged; no face is lost either way."""
+    of 0.3 m^2 each joins the middle cell (they are cut along the middle cell's distance, so a
+    field continues across the cut); the merged cell's passes stay within the limit and cover it
+    as well as the two did; no face is lost."""
     from autoseg_sim.planning.path_stage import SMALL_MERGE_COVERAGE_LOSS
 
     limit = 1.0 / R
@@ -235,7 +236,7 @@ def test_small_side_caps_join_the_middle_or_are_flagged(cap, cap_decompositions)
     st = dec.stage
     assert abs(st.surface.area - cap.area) < 1e-9 * cap.area
     merged = sum(c.info.get("absorbed_small_cells", 0) for c in st.cells)
-    assert st.n_cells == 3 - merged
+    assert merged == 2 and st.n_cells == 1
     for c in st.cells:
         if c.area_m2 < 0.3:
             assert c.info["verified"] is False and c.info["small"].startswith("area ")

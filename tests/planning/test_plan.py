@@ -470,12 +470,15 @@ def test_no_pass_lies_on_a_hidden_part(nested_body, planner):
 
 
 @pytest.mark.parametrize("planner", ["hierarchical", "raster"])
-def test_every_face_target_plans_as_before(cap, planner):
+def test_every_face_target_plans_as_before(planner):
     """A generated scene is paint target everywhere: its plan is the plan without a target."""
+    from autoseg_sim.geometry.primitives import hemisphere
+
+    cap = Surface(*hemisphere(CAP_RADIUS, 0.04, jitter=0.1, seed=5))
     seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
-    cfg = PlanConfig(planner=planner, spacing_m=0.05, speed_m_s=SPEED)
-    a = plan_with_modifiers(cap, seg, cfg)
-    b = plan_with_modifiers(cap, seg, cfg, target_faces=np.ones(cap.n_faces, bool))
+    cfg = PlanConfig(planner=planner, spacing_m=0.08, speed_m_s=SPEED)
+    a = plan(cap, seg, cfg)
+    b = plan(cap, seg, cfg, target_faces=np.ones(cap.n_faces, bool))
     assert a.to_json() == b.to_json()
     assert np.array_equal(a.trajectory.time_s, b.trajectory.time_s)
     assert np.array_equal(a.trajectory.world_from_tool, b.trajectory.world_from_tool)
