@@ -581,7 +581,8 @@ class PathDecomposer:
         worst = max((abs(q.mean_geodesic_curvature_per_m) for q in passes if q.length_m >= self.min_pass_length_m),
                     default=0.0)
         info = dict(g.info, limit_reached=bool(g.info.get("limit_reached") or f.info.get("limit_reached")),
-                    split_low_m=None, split_high_m=None, distance_min_m=lo, distance_max_m=hi, absorbed_small_cells=absorbed)
+                    split_low_m=None, split_high_m=None, distance_min_m=lo, distance_max_m=hi,
+                    absorbed_small_cells=absorbed)
         if passes and worst <= self.limit:
             how = "the neighbour's passes continued over it"
             out = self._final(s, tf, h, u, passes, g.start_curve, dict(info, small_cell_merge=how), ex)
@@ -613,7 +614,8 @@ class PathDecomposer:
         kappa = [abs(ps.mean_geodesic_curvature_per_m) for ps in passes if ps.length_m >= self.min_pass_length_m]
         cov = covered_faces(s, passes, self.spacing_m, self.sample_step_m)
         info = dict(info, passes=len(passes), fill_passes=int(sum(ps.fill for ps in passes)),
-                    dropped_over_limit=int(g.info.get("dropped_over_limit", 0)) + int(f.info.get("dropped_over_limit", 0)),
+                    dropped_over_limit=int(g.info.get("dropped_over_limit", 0))
+                    + int(f.info.get("dropped_over_limit", 0)),
                     pass_length_m=float(sum(ps.length_m for ps in passes)),
                     max_abs_mean_geodesic_curvature_per_m=float(max(kappa)) if kappa else 0.0,
                     band_coverage=float(s.face_areas[cov].sum() / max(s.area, 1e-300)))

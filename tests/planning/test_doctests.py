@@ -6,7 +6,7 @@ import pytest
 
 MODULES = ["isolines", "geodesic_curvature", "geodesic_distance", "start_curve", "offset_passes", "path_stage",
            "tool_poses", "linking", "raster", "plan", "path_config", "cell_boundaries", "closest_points",
-           "pass_modifiers.free_edges", "pass_modifiers.area_speeds"]
+           "target_pieces", "pass_modifiers.free_edges", "pass_modifiers.area_speeds"]
 
 
 @pytest.mark.parametrize("name", MODULES)
