@@ -597,8 +597,8 @@ class PathDecomposer:
     def _joined(self, s: Surface, tf, h, u, g: _Final, f: _Final, aligned: bool, info: dict) -> _Final:
         """The union ``s`` of ``g`` and ``f`` painted with both cells' own passes, each pass's
         level re-expressed in the union's field ``u`` (the mean of ``u`` at the pass's nearest
-        vertices) so the linking paints them in order across the cut (``g``'s keep theirs when
-        ``u`` is ``g``'s distance)."""
+        vertices; ``g``'s keep theirs when ``u`` is ``g``'s distance), ``f``'s shifted past
+        ``g``'s on its side so the linking paints the two blocks one after the other."""
         from dataclasses import replace
 
         from scipy.spatial import cKDTree
@@ -609,8 +609,19 @@ class PathDecomposer:
             _, k = tree.query(q.points)
             return replace(q, level_m=float(np.mean(u[k])))
 
-        passes = (list(g.passes) if aligned else [relevel(q) for q in g.passes]) + [relevel(q) for q in f.passes]
-        passes = sorted(passes, key=lambda ps: (ps.level_m, -ps.length_m))
+        gp = list(g.passes) if aligned else [relevel(q) for q in g.passes]
+        fp = [relevel(q) for q in f.passes]
+        if gp and fp:
+            # painted as two blocks, the small cell's on the side of the cut it lies on (its levels
+            # shifted past the neighbour's, so the linking does not go to and fro between them)
+            g_lo, g_hi = min(q.level_m for q in gp), max(q.level_m for q in gp)
+            f_lo, f_hi = min(q.level_m for q in fp), max(q.level_m for q in fp)
+            if np.mean([q.level_m for q in fp]) >= np.mean([q.level_m for q in gp]):
+                shift = max(0.0, g_hi + self.spacing_m - f_lo)
+            else:
+                shift = min(0.0, g_lo - self.spacing_m - f_hi)
+            fp = [replace(q, level_m=q.level_m + shift) for q in fp]
+        passes = sorted(gp + fp, key=lambda ps: (ps.level_m, -ps.length_m))
         kappa = [abs(ps.mean_geodesic_curvature_per_m) for ps in passes if ps.length_m >= self.min_pass_length_m]
         cov = covered_faces(s, passes, self.spacing_m, self.sample_step_m)
         info = dict(info, passes=len(passes), fill_passes=int(sum(ps.fill for ps in passes)),
