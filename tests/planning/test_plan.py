@@ -369,7 +369,7 @@ def _two_cell_plane(spacing):
 def test_area_speeds_share_the_overlap_at_a_cut_and_keep_openings():
     spacing = 0.15
     s, seg = _two_cell_plane(spacing)
-    r = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=1.5))
+    r = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=1.5, pass_speed="area"))
     assert len(r.passes) == 8
     x = np.array([p.points[:, 0].mean() for p in r.passes])
     f = np.array([p.speed_factor for p in r.passes])
@@ -390,7 +390,7 @@ def test_area_speeds_share_the_overlap_at_a_cut_and_keep_openings():
     # "constant" keeps every pass at the planned speed; the top speed caps the factor
     c = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, pass_speed="constant"))
     assert all(p.speed_factor == 1.0 for p in c.passes)
-    q = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=0.6))
+    q = plan(s, seg, PlanConfig(spacing_m=spacing, speed_m_s=0.5, max_speed_m_s=0.6, pass_speed="area"))
     assert max(p.speed_factor for p in q.passes) == pytest.approx(1.2)
 
 
