@@ -82,11 +82,14 @@ def test_a_uniform_film_is_left_unchanged():
     on = np.concatenate([(np.abs(p.points[:, 0] - 1.2) < 0.4) & (np.abs(p.points[:, 1] - 1.2) < 0.4) for p in out])
     # the speeds only flatten the ripple of the spray pattern's own overlap (a few tenths of a per cent)
     assert np.abs(scale[on] - 1).max() < 0.02
-    r0 = plan(s, None, PlanConfig(planner="raster", pass_speed="area", spacing_m=spacing), target_faces=mid)
-    r1 = plan(s, None, PlanConfig(planner="raster", pass_speed="film", spacing_m=spacing), target_faces=mid)
+    # the whole plane planned: its edges are free edges both plans paint past; 60 cm inside them the
+    # film of the area speeds is already uniform and the film speeds leave it so
+    r0 = plan(s, None, PlanConfig(planner="raster", pass_speed="area", spacing_m=spacing))
+    r1 = plan(s, None, PlanConfig(planner="raster", pass_speed="film", spacing_m=spacing))
     t0 = deposit(s, r0.trajectory, occlusion=False).thickness_um[s.faces].mean(axis=1)
     t1 = deposit(s, r1.trajectory, occlusion=False).thickness_um[s.faces].mean(axis=1)
-    inner = (np.abs(C[:, 0] - 1.2) < 0.45) & (np.abs(C[:, 1] - 1.2) < 0.45)
+    inner = (np.abs(C[:, 0] - 1.2) < 0.6) & (np.abs(C[:, 1] - 1.2) < 0.6)
+    assert np.abs(t0[inner] / 40.0 - 1).max() < 0.02           # uniform before
     assert np.abs(t1[inner] / t0[inner] - 1).max() < 0.01
 
 
