@@ -247,7 +247,10 @@ class FilmSpeeds:
         t = np.full(len(smp), self.target_m)
         pi, pj = self._pairs(ex, offset)
         x0 = np.clip(np.ones(n), lo, hi)
-        limit = self._pair_limits(pi, pj, np.maximum(x0, lo_speed), vnom, rho)
+        # the planned dwell clipped into the boxes always satisfies the pair limits, so the QP is feasible
+        # (where the speed range itself jumps between neighbours, the plan's speed jumps there anyway)
+        floor = np.abs(x0[pi] - x0[pj])
+        limit = np.maximum(self._pair_limits(pi, pj, np.maximum(x0, lo_speed), vnom, rho), floor)
         pair_at = -np.ones(n, np.int64)
         pair_at[pi] = np.arange(len(pi))
         sol, profiles, rounds = None, [], 0
@@ -267,6 +270,7 @@ class FilmSpeeds:
             if rounds == max(int(self.rounds), 1):
                 break
             limit = np.where(over, 0.8 * limit * self.max_acceleration_m_s2 / np.maximum(worst, 1e-300), limit)
+            limit = np.maximum(limit, floor)
         if over.any():
             # last resort on the pairs still over: the limit that holds for any dwell down to the
             # pass's fastest (v^2 rho |c'| / c^3 with c >= v rho / max_speed)
@@ -275,7 +279,7 @@ class FilmSpeeds:
             # on every pair of a pass with one over (limiting a pair moves the change to its neighbours)
             owner = np.searchsorted(np.asarray(offset), pi, side="right") - 1
             hit = np.isin(owner, owner[over])
-            limit = np.where(hit, np.minimum(limit, safe), limit)
+            limit = np.maximum(np.where(hit, np.minimum(limit, safe), limit), floor)
             sol = qp.solve(limit)
             iterations += sol.iterations
             rounds += 1
