@@ -42,7 +42,7 @@ def test_declared_dependencies_are_the_imported_ones():
     modules = {"numpy": "numpy", "scipy": "scipy", "trimesh": "trimesh", "open3d": "open3d-cpu",
                "pybullet": "pybullet", "rerun": "rerun-sdk", "pyarrow": "pyarrow", "potpourri3d": "potpourri3d",
                "matplotlib": "matplotlib", "skimage": "scikit-image", "numba": "numba",
-               "dask": "dask", "distributed": "distributed"}
+               "dask": "dask", "distributed": "distributed", "osqp": "osqp"}
     imported = set()
     for path in (REPO / "autoseg_sim").rglob("*.py"):
         for line in path.read_text().splitlines():

@@ -276,7 +276,9 @@ def test_film_from_replay_matches_planned_film_on_sphere_cap_in_reach():
     surf = dome.submesh(keep).surface.transformed(T)
     # slow enough that the joints need no time scaling over the convex dome
     # (free edges not painted past: the extensions would leave the part of the dome the test keeps in reach)
-    traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1, "speed_m_s": 0.5},
+    # (constant pass speeds: the film speeds keep the bell within 0.6-1.5 m/s, faster than this test's 0.5)
+    traj = planning.plan(surf, config={"planner": "raster", "overshoot_m": 0.1, "speed_m_s": 0.5,
+                                       "pass_speed": "constant"},
                          path_config={"free_edges": False}).trajectory
     cfg = RobotConfig(layout="fixed", sides="right", center_on_surface=False, lateral_offset_m=-RAIL_Y,
                       acceleration_limits=(1e3,) * 7, rest_at_ends=False)
