@@ -6,9 +6,12 @@ the cube's largest face (so the two sides of a thin sheet, or a panel and
 the flange behind it, stay apart, while a curved or noisy panel stays one
 group per cube).  Each group gives one sample: the centroid of its
 face nearest to the group's area-weighted centroid (so the sample lies on
-the surface), that face's normal, and the group's total area.  The samples
-of a fine and a coarse mesh of the same body are about equally many: a
-mesh of ``m`` faces costs one sort of ``m`` keys.
+the surface), that face's normal, and the group's total area.  Once the
+faces are smaller than the spacing the count stops growing with the mesh
+(about 1.15 x area / spacing^2: cubes cut obliquely by the surface hold
+pieces; on focus at 2 cm, 36k samples at 200k faces, 38k at 1.15M); a
+coarser mesh gives fewer (25.7k at 33k faces: cubes without a centroid).
+A mesh of ``m`` faces costs two sorts of ``m`` keys.
 
 Example
 -------

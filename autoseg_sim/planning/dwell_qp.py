@@ -145,7 +145,5 @@ def solve_dwell(A, target, weights, lower, upper, x0, pair_i, pair_j, pair_limit
     A : (q, n) sparse film per unit coefficient; target : (q,) > 0 in the same unit; weights : (q,) >= 0
     (areas); lower, upper, x0 : (n,); pair_i, pair_j : (p,) int64 coefficient pairs; pair_limit : (p,) >= 0.
     """
-    if len(np.asarray(pair_limit).reshape(-1)) != len(np.asarray(pair_i).reshape(-1)):
-        raise InputError("solve_dwell: pair_i, pair_j and pair_limit must have one length, limits >= 0")
     return DwellQP(A, target, weights, lower, upper, x0, pair_i, pair_j, regularisation=regularisation,
                    eps=eps, max_iter=max_iter).solve(pair_limit)

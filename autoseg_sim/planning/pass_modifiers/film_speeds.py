@@ -251,39 +251,8 @@ class FilmSpeeds:
         # (where the speed range itself jumps between neighbours, the plan's speed jumps there anyway)
         floor = np.abs(x0[pi] - x0[pj])
         limit = np.maximum(self._pair_limits(pi, pj, np.maximum(x0, lo_speed), vnom, rho), floor)
-        pair_at = -np.ones(n, np.int64)
-        pair_at[pi] = np.arange(len(pi))
-        sol, profiles, rounds = None, [], 0
         qp = DwellQP(A, t, smp.areas, lo, hi, x0, pi, pj, regularisation=self.regularisation)
-        iterations = 0
-        for rounds in range(1, max(int(self.rounds), 1) + 1):
-            sol = qp.solve(limit)
-            iterations += sol.iterations
-            profiles = [None if e is None else self._profile(e, sol.x, o) for e, o in zip(ex, offset)]
-            worst = np.zeros(len(pi))
-            for prof in profiles:
-                if prof is not None and len(prof[3]):
-                    np.maximum.at(worst, pair_at[prof[3]], prof[2])
-            over = worst > self.max_acceleration_m_s2 * (1 + 1e-3)
-            if not over.any():
-                break
-            if rounds == max(int(self.rounds), 1):
-                break
-            limit = np.where(over, 0.8 * limit * self.max_acceleration_m_s2 / np.maximum(worst, 1e-300), limit)
-            limit = np.maximum(limit, floor)
-        if over.any():
-            # last resort on the pairs still over: the limit that holds for any dwell down to the
-            # pass's fastest (v^2 rho |c'| / c^3 with c >= v rho / max_speed)
-            safe = (self.max_acceleration_m_s2 * self.knot_m * vnom[pi] * rho_lo[pi] ** 2
-                    / self.max_speed_m_s ** 3)
-            # on every pair of a pass with one over (limiting a pair moves the change to its neighbours)
-            owner = np.searchsorted(np.asarray(offset), pi, side="right") - 1
-            hit = np.isin(owner, owner[over])
-            limit = np.maximum(np.where(hit, np.minimum(limit, safe), limit), floor)
-            sol = qp.solve(limit)
-            iterations += sol.iterations
-            rounds += 1
-            profiles = [None if e is None else self._profile(e, sol.x, o) for e, o in zip(ex, offset)]
+        sol, profiles, rounds, iterations = self._solve(qp, limit, floor, pi, ex, offset, vnom, rho_lo)
         acc = np.concatenate([prof[2] for prof in profiles if prof is not None])
         allc, allw = np.concatenate(cols), np.concatenate(wts)
         vr = np.concatenate([e.speed_m_s * e.ratio for e in live])
@@ -301,6 +270,38 @@ class FilmSpeeds:
         context.report[self.name] = self._record(sol, A, t, smp, hi, out, acc, rounds, infl.pairs, n, bell_speed,
                                                  iterations)
         return out
+
+    def _solve(self, qp, limit, floor, pi, ex, offset, vnom, rho_lo):
+        """Solve, tighten the pair limits where the realised dwell profile is over the acceleration
+        limit, and solve again (module doc); returns (solution, per-pass profiles, solves, iterations)."""
+        n = len(vnom)
+        pair_at = -np.ones(n, np.int64)
+        pair_at[pi] = np.arange(len(pi))
+        last = max(int(self.rounds), 1)
+        iterations = 0
+        for rounds in range(1, last + 1):
+            sol = qp.solve(limit)
+            iterations += sol.iterations
+            profiles = [None if e is None else self._profile(e, sol.x, o) for e, o in zip(ex, offset)]
+            worst = np.zeros(len(pi))
+            for prof in profiles:
+                if prof is not None and len(prof[3]):
+                    np.maximum.at(worst, pair_at[prof[3]], prof[2])
+            over = worst > self.max_acceleration_m_s2 * (1 + 1e-3)
+            if not over.any():
+                return sol, profiles, rounds, iterations
+            if rounds < last:
+                limit = np.maximum(np.where(over, 0.8 * limit * self.max_acceleration_m_s2
+                                            / np.maximum(worst, 1e-300), limit), floor)
+        # last resort on the passes with a pair still over: on every pair of such a pass (limiting one
+        # pair moves the change to its neighbours) the limit that holds for any dwell down to the pass's
+        # fastest (v^2 rho |c'| / c^3 with c >= v rho / max_speed)
+        safe = self.max_acceleration_m_s2 * self.knot_m * vnom[pi] * rho_lo[pi] ** 2 / self.max_speed_m_s ** 3
+        owner = np.searchsorted(np.asarray(offset), pi, side="right") - 1
+        hit = np.isin(owner, owner[over])
+        sol = qp.solve(np.maximum(np.where(hit, np.minimum(limit, safe), limit), floor))
+        profiles = [None if e is None else self._profile(e, sol.x, o) for e, o in zip(ex, offset)]
+        return sol, profiles, rounds + 1, iterations + sol.iterations
 
     def _profile(self, e: PassExposures, x: np.ndarray, o: int):
         """At the points of one pass: dwell (relative to planned), flow factor, and per point segment the
