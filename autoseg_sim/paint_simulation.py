@@ -127,7 +127,7 @@ def simulate_paint(
     doc = score(surface, result.thickness_um, target_thickness_um=cfg.paint.target_thickness_um,
                 tolerance_fraction=cfg.paint.tolerance_fraction, face_mask=face_mask, cell_labels=cell_labels,
                 trajectory=deposited, transfer_efficiency=result.transfer_efficiency,
-                pattern_radius_m=spray.pattern_radius_m, coverage_threshold=cfg.score.coverage_threshold)
+                coverage_threshold=cfg.score.coverage_threshold)
     doc["deposition"] = result.to_dict()
     if rep is not None:
         doc["robot"] = {k: rep.report[k] for k in ROBOT_SCORE_KEYS if k in rep.report}

@@ -10,8 +10,8 @@ when absent; loaded in metres, the loader's default, and refined as the
 loader does), and writes a markdown file: one table per target (cells,
 passes, turns, cycle time, path length, cv, in-spec fraction, coverage,
 transfer efficiency, worst pass geodesic curvature, plus diagnostics: mean
-and 5-95 % film, the film in the band within one pattern radius of a cell
-boundary against the rest, robot reach) and a summary of the two planners
+and 5-95 % film, the film in score.json's ``bands``: within 5 cm of a free
+edge, within 5 cm of a seam between cells, and the interior, robot reach) and a summary of the two planners
 on cv and transfer efficiency.  A planner that fails on a target is
 reported in its table with the error, and the others still run.
 
@@ -137,7 +137,7 @@ def _rows():
         return lambda o: o.score.get(key)
 
     def band(part, key):
-        return lambda o: (o.score.get("boundary_band") or {}).get(part, {}).get(key)
+        return lambda o: ((o.score.get("bands") or {}).get(part) or {}).get(key)
 
     def robot(key):
         return lambda o: (o.score.get("robot") or {}).get(key)
@@ -158,11 +158,12 @@ def _rows():
         ("worst pass geodesic curvature, all passes (1/m)", s("worst_pass_geodesic_curvature_per_m"), ".3f", None),
         ("*diagnostics:* mean film (um)", s("mean_um"), ".1f", None),
         ("5 % / 95 % film (um)", lambda o: (o.score.get("p05_um"), o.score.get("p95_um")), "pair", None),
-        ("cell-boundary band: area share", lambda o: (o.score.get("boundary_band") or {}).get("band_area_fraction"),
-         "pct", None),
-        ("cell-boundary band: cv / in spec", lambda o: (band("band", "cv")(o), band("band", "in_spec_fraction")(o)),
+        ("free-edge band (< 5 cm): area share", band("free_edge", "area_fraction"), "pct", None),
+        ("free-edge band: cv / in spec", lambda o: (band("free_edge", "cv")(o), band("free_edge", "in_spec_fraction")(o)),
          "cvpct", None),
-        ("away from boundaries: cv / in spec", lambda o: (band("rest", "cv")(o), band("rest", "in_spec_fraction")(o)),
+        ("seam band (< 5 cm, not free edge): area share", band("seam", "area_fraction"), "pct", None),
+        ("seam band: cv / in spec", lambda o: (band("seam", "cv")(o), band("seam", "in_spec_fraction")(o)), "cvpct", None),
+        ("interior: cv / in spec", lambda o: (band("interior", "cv")(o), band("interior", "in_spec_fraction")(o)),
          "cvpct", None),
         ("robots: waypoints reached", robot("reachable_fraction"), "pct", "high"),
         ("robots: colliding samples", robot("collisions"), "d", "low"),

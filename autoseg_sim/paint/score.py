@@ -20,16 +20,14 @@ The trajectory adds ``cycle_time_s`` (its duration), ``path_length_m`` (TCP
 path including air moves), ``passes`` (distinct (cell, pass) ids) and
 ``turns`` (passes - 1 in every cell).  ``per_cell`` repeats the statistics
 for every cell label (with that cell's passes and sprayed length from the
-trajectory), and ``boundary_band`` compares the faces whose centroid lies
-within one pattern radius (straight-line, Euclidean distance in 3D) of a
-boundary between two cells with the rest: the deposition across cell
-boundaries that the paper sets aside.
+trajectory).
 
 ``bands`` splits the paint target by the straight-line (Euclidean, 3D)
 distance from each face centroid to the nearest *free edge* (a border of
 the paint target: a boundary edge of the mesh, or an edge between a target
 face and one that is not painted -- window openings, wheel arches, panel
-ends) and to the nearest boundary between two cells (``BANDS``): within
+ends) and to the nearest boundary between two cells (``BANDS``; the seams
+carry the deposition across cell boundaries that the paper sets aside): within
 2 cm, 2-5 cm and 5-10 cm of a free edge, and, over 15 cm from every free
 edge, within 3 cm of a cell boundary or over 15 cm from both; plus the
 coarse split ``free_edge`` (within 5 cm of a free edge), ``seam`` (within
@@ -192,27 +190,6 @@ def cell_boundary_segments(surface: Surface, cell_labels: np.ndarray) -> np.ndar
     return np.concatenate(segs, axis=0)
 
 
-def boundary_band_faces(surface: Surface, cell_labels: np.ndarray, radius_m: float) -> np.ndarray:
-    """(m,) bool: faces whose centroid is within ``radius_m`` (Euclidean) of a cell boundary.
-
-    Boundary edges are sampled every ``radius_m / 50`` at most, so the
-    distance is exact to within ``radius_m / 100``.
-    """
-    from scipy.spatial import cKDTree
-
-    segs = cell_boundary_segments(surface, cell_labels)
-    if len(segs) == 0:
-        return np.zeros(surface.n_faces, bool)
-    length = np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
-    n = np.maximum(1, np.ceil(length / (radius_m / 50.0))).astype(np.int64)
-    rep = np.repeat(np.arange(len(segs)), n + 1)
-    k = np.arange(int((n + 1).sum())) - np.repeat(np.cumsum(n + 1) - (n + 1), n + 1)
-    t = (k / n[rep])[:, None]
-    pts = segs[rep, 0] * (1 - t) + segs[rep, 1] * t
-    d, _ = cKDTree(pts).query(surface.face_centroids, k=1, distance_upper_bound=radius_m * (1 + 1e-12))
-    return np.isfinite(d)
-
-
 def free_boundary_segments(surface: Surface, face_mask: np.ndarray | None = None) -> np.ndarray:
     """(k, 2, 3) segments (metres) of the free boundary of the paint target ``face_mask`` (default every
     face): boundary edges of the mesh on a target face, and edges between a target face and another.
@@ -271,11 +248,11 @@ BANDS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
     "free_edge_10_15cm": ((0.10, 0.15), (0.0, math.inf)),
     "seam_0_3cm": ((0.15, math.inf), (0.0, 0.03)),
     "seam_3_15cm": ((0.15, math.inf), (0.03, 0.15)),
-    "interior": ((0.15, math.inf), (0.15, math.inf)),
-    # the coarse split: free edge, seam, the rest (5 cm)
+    "interior_15cm": ((0.15, math.inf), (0.15, math.inf)),
+    # the coarse split: free edge, seam, interior (the rest; 5 cm)
     "free_edge": ((0.0, 0.05), (0.0, math.inf)),
     "seam": ((0.05, math.inf), (0.0, 0.05)),
-    "rest": ((0.05, math.inf), (0.05, math.inf)),
+    "interior": ((0.05, math.inf), (0.05, math.inf)),
 }
 
 
@@ -294,7 +271,7 @@ def band_masks(surface: Surface, face_mask: np.ndarray | None = None,
     >>> s = Surface(*plane(1.0, 1.0, edge_length=0.02))
     >>> lab = (s.face_centroids[:, 0] > 0.5).astype(np.int64)     # a seam at x = 0.5
     >>> b = band_masks(s, None, lab)
-    >>> [round(float(s.face_areas[b[k]].sum()), 2) for k in ("free_edge_0_2cm", "seam_0_3cm", "interior")]
+    >>> [round(float(s.face_areas[b[k]].sum()), 2) for k in ("free_edge_0_2cm", "seam_0_3cm", "interior_15cm")]
     [0.08, 0.04, 0.28]
     """
     m = np.ones(surface.n_faces, bool) if face_mask is None else np.asarray(face_mask, dtype=bool)
@@ -331,7 +308,6 @@ def score(
     cell_labels=None,
     trajectory: Trajectory | None = None,
     transfer_efficiency: float | None = None,
-    pattern_radius_m: float | None = None,
     coverage_threshold: float = 0.5,
 ) -> dict[str, Any]:
     """Score a per-vertex film against a target (see the module docstring for every definition).
@@ -343,17 +319,16 @@ def score(
     target_thickness_um : target mean dry film, um (> 0)
     tolerance_fraction : in-spec band half width as a fraction of the target (default 0.1)
     face_mask : (m,) bool paint target (default every face)
-    cell_labels : (m,) int cell of each face (-1 for none): enables ``per_cell`` and ``boundary_band``
+    cell_labels : (m,) int cell of each face (-1 for none): enables ``per_cell`` and the seam bands
     trajectory : the trajectory that painted it (cycle time, path length, passes, turns)
     transfer_efficiency : from ``deposit`` (reported as given)
-    pattern_radius_m : band half width of ``boundary_band`` (needs ``cell_labels``)
     coverage_threshold : share of the target that counts as covered (default 0.5)
 
     Returns
     -------
     dict with keys mean_um, std_um, cv, min_um, p05_um, p95_um, max_um, in_spec_fraction,
     coverage_fraction, transfer_efficiency, cycle_time_s, path_length_m, passes, turns, cells,
-    target, per_cell, boundary_band, bands (``None`` where the input needed is not given).
+    target, per_cell, bands (``None`` where the input needed is not given).
 
     Example
     -------
@@ -391,8 +366,6 @@ def score(
         if labels.shape != (m,) or not np.issubdtype(labels.dtype, np.integer):
             raise InputError(f"cell_labels must be integers with one entry per face ({m})")
         labels = labels.astype(np.int64)
-    if pattern_radius_m is not None and not (math.isfinite(pattern_radius_m) and pattern_radius_m > 0):
-        raise InputError(f"pattern_radius_m must be > 0, got {pattern_radius_m!r}")
 
     face_v = face_values_um(surface, t)
     areas = surface.face_areas
@@ -444,21 +417,6 @@ def score(
             entry["spray_time_s"] = None if s is None else s["time_s"]
             per_cell[str(int(c))] = entry
     out["per_cell"] = per_cell
-    band_report = None
-    if labels is not None and pattern_radius_m is not None:
-        band = boundary_band_faces(surface, labels, float(pattern_radius_m))
-        b_idx, r_idx = idx[band[idx]], idx[~band[idx]]
-        band_stats = film_statistics(face_v[b_idx], areas[b_idx], target, tol, coverage_threshold)
-        rest_stats = film_statistics(face_v[r_idx], areas[r_idx], target, tol, coverage_threshold)
-        total = overall["area_m2"]
-        band_report = {
-            "radius_m": float(pattern_radius_m),
-            "metric": "euclidean distance from face centroid to the nearest cell-boundary edge",
-            "band_area_fraction": band_stats["area_m2"] / total if total > 0 else 0.0,
-            "band": band_stats,
-            "rest": rest_stats,
-        }
-    out["boundary_band"] = band_report
     total = overall["area_m2"]
     bands: dict[str, Any] = {"metric": "euclidean distance from face centroid to the nearest free-boundary "
                                        "edge of the paint target and to the nearest cell-boundary edge"}

@@ -9,12 +9,12 @@ from autoseg_sim.atomic_io import dumps_json
 from autoseg_sim.errors import InputError
 from autoseg_sim.geometry.primitives import plane
 from autoseg_sim.geometry.surface import Surface
-from autoseg_sim.paint.score import (STAT_KEYS, ScoreConfig, boundary_band_faces, film_series, score,
+from autoseg_sim.paint.score import (STAT_KEYS, ScoreConfig, film_series, score,
                                      weighted_quantile)
 
 TOP_KEYS = {"mean_um", "std_um", "cv", "min_um", "p05_um", "p95_um", "max_um", "in_spec_fraction",
             "coverage_fraction", "transfer_efficiency", "cycle_time_s", "path_length_m", "passes", "turns",
-            "cells", "target", "per_cell", "boundary_band", "bands"}
+            "cells", "target", "per_cell", "bands"}
 
 
 def _hand_mesh():
@@ -86,39 +86,47 @@ def test_linear_field_on_a_plane_matches_the_continuous_values():
     assert score(s, t, target_thickness_um=100.0)["coverage_fraction"] == 0.0
 
 
-def test_per_cell_and_boundary_band():
+def test_per_cell_and_seam_band():
     V, F = plane(1.0, 1.0, 0.01, jitter=0.3, seed=5)
     s = Surface(V, F)
     a, b = 30.0, 20.0
     t = a + b * V[:, 0]
     labels = (s.face_centroids[:, 0] >= 0.5).astype(np.int64)
-    r = score(s, t, target_thickness_um=40.0, cell_labels=labels, pattern_radius_m=0.1)
+    r = score(s, t, target_thickness_um=40.0, cell_labels=labels)
     assert r["cells"] == 2
     c0, c1 = r["per_cell"]["0"], r["per_cell"]["1"]
     assert c0["mean_um"] == pytest.approx(a + b * 0.25, abs=0.05)
     assert c1["mean_um"] == pytest.approx(a + b * 0.75, abs=0.05)
     assert c0["area_m2"] + c1["area_m2"] == pytest.approx(1.0)
-    band = r["boundary_band"]
-    # the band is the strip |x - 0.5| <= 0.1: a fifth of the area, mean 40 um, std b * 0.2 / sqrt(12)
-    assert band["band_area_fraction"] == pytest.approx(0.2, abs=0.01)
-    assert band["band"]["mean_um"] == pytest.approx(40.0, abs=0.05)
-    assert band["band"]["std_um"] == pytest.approx(b * 0.2 / math.sqrt(12), rel=0.03)
-    assert band["rest"]["area_m2"] == pytest.approx(0.8, abs=0.01)
-    assert band["rest"]["mean_um"] == pytest.approx(40.0, abs=0.05)
-    assert band["band"]["in_spec_fraction"] == 1.0  # 38..42 um, all within +-4
-    # the outer edge of the square is no cell boundary
-    assert not boundary_band_faces(s, np.zeros(s.n_faces, np.int64), 0.1).any()
+    seam = r["bands"]["seam"]
+    # the seam band is the strip |x - 0.5| < 0.05 without its two ends within 5 cm of the square's
+    # border: 0.1 x 0.9 m^2, mean 40 um, std b * 0.1 / sqrt(12), all within 39..41 um
+    assert seam["area_fraction"] == pytest.approx(0.09, abs=0.01)
+    assert seam["mean_um"] == pytest.approx(40.0, abs=0.05)
+    assert seam["std_um"] == pytest.approx(b * 0.1 / math.sqrt(12), rel=0.05)
+    assert seam["in_spec_fraction"] == 1.0
+    # the outer edge of the square is no seam
+    one = score(s, t, target_thickness_um=40.0, cell_labels=np.zeros(s.n_faces, np.int64))
+    assert one["bands"]["seam"]["area_fraction"] == 0.0
 
 
-def test_boundary_band_on_vertex_disjoint_cells():
+def test_vertex_disjoint_cells_meet_at_a_free_edge():
+    """Parts that meet without sharing vertices (as in an export) meet at a free edge, not a seam; the
+    cell boundary between them is still found."""
+    from autoseg_sim.paint.score import band_masks, cell_boundary_segments
+
     V, F = plane(1.0, 1.0, 0.02, jitter=0.0)
     s = Surface(V, F)
     left = s.face_centroids[:, 0] < 0.5
     A, B = s.submesh(left).surface, s.submesh(~left).surface
     cut = Surface(np.r_[A.vertices, B.vertices], np.r_[A.faces, B.faces + A.n_vertices])
     labels = np.r_[np.zeros(A.n_faces, np.int64), np.ones(B.n_faces, np.int64)]
-    band = boundary_band_faces(cut, labels, 0.1)
-    assert cut.face_areas[band].sum() == pytest.approx(0.2, abs=0.02)
+    segs = cell_boundary_segments(cut, labels)
+    assert np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1).sum() == pytest.approx(1.0)
+    b = band_masks(cut, None, labels)
+    # the square's border strip (2 d (W + H) - 4 d^2 at d = 5 cm) and the cut's strip 0.1 x 0.9
+    assert cut.face_areas[b["free_edge"]].sum() == pytest.approx(0.19 + 0.09, abs=0.01)
+    assert not b["seam"].any()
 
 
 def test_trajectory_figures():
@@ -150,7 +158,6 @@ def test_zero_film_scores_as_uncovered():
     ({"face_mask": np.ones(2, bool)}, "face_mask"),
     ({"face_mask": np.ones(3)}, "face_mask"),
     ({"cell_labels": np.zeros(2, np.int64)}, "cell_labels"),
-    ({"pattern_radius_m": -1.0}, "pattern_radius_m"),
 ])
 def test_bad_input(kwargs, words):
     s = _hand_mesh()
@@ -164,8 +171,8 @@ def test_stat_keys_are_in_every_block():
     V, F = plane(1.0, 1.0, 0.1)
     s = Surface(V, F)
     labels = (s.face_centroids[:, 0] > 0.5).astype(np.int64)
-    r = score(s, np.ones(s.n_vertices), target_thickness_um=1.0, cell_labels=labels, pattern_radius_m=0.2)
-    for block in (r["per_cell"]["0"], r["boundary_band"]["band"], r["boundary_band"]["rest"]):
+    r = score(s, np.ones(s.n_vertices), target_thickness_um=1.0, cell_labels=labels)
+    for block in (r["per_cell"]["0"], r["bands"]["free_edge"], r["bands"]["seam"], r["bands"]["interior"]):
         assert set(STAT_KEYS) <= set(block)
 
 
@@ -201,8 +208,8 @@ def test_bands_partition_the_target_with_analytic_areas():
     b = band_masks(s, None, labels)
     assert set(b) == set(BANDS)
     fine = ["free_edge_0_2cm", "free_edge_2_5cm", "free_edge_5_10cm", "free_edge_10_15cm", "seam_0_3cm",
-            "seam_3_15cm", "interior"]
-    for parts in (fine, ["free_edge", "seam", "rest"]):
+            "seam_3_15cm", "interior_15cm"]
+    for parts in (fine, ["free_edge", "seam", "interior"]):
         count = np.sum([b[k] for k in parts], axis=0)
         assert np.all(count == 1)                                        # each face in exactly one band
     A = lambda k: float(s.face_areas[b[k]].sum())
@@ -211,7 +218,7 @@ def test_bands_partition_the_target_with_analytic_areas():
     assert A("free_edge_0_2cm") == pytest.approx(strip(0.02), rel=0.03)
     assert A("free_edge_2_5cm") == pytest.approx(strip(0.05) - strip(0.02), rel=0.03)
     assert A("seam_0_3cm") == pytest.approx(0.06 * (0.8 - 0.3), rel=0.03)
-    assert A("interior") == pytest.approx(2 * (0.6 - 0.15 - 0.15) * (0.8 - 0.3), rel=0.03)
+    assert A("interior_15cm") == pytest.approx(2 * (0.6 - 0.15 - 0.15) * (0.8 - 0.3), rel=0.03)
 
 
 def test_score_reports_bands_with_the_score_statistics():
@@ -223,7 +230,7 @@ def test_score_reports_bands_with_the_score_statistics():
     labels = (s.face_centroids[:, 0] > 0.5).astype(np.int64)
     r = score(s, t, target_thickness_um=40.0, cell_labels=labels)
     b = r["bands"]
-    total = sum(b[k]["area_fraction"] for k in ("free_edge", "seam", "rest"))
+    total = sum(b[k]["area_fraction"] for k in ("free_edge", "seam", "interior"))
     assert total == pytest.approx(1.0)
     # the statistics of a band are those of film_statistics over its faces
     from autoseg_sim.paint.score import band_masks, face_values_um, film_statistics
