@@ -25,6 +25,19 @@ flow, within 0 .. 1; the other passes at 1) minimising the squared
 deviation of the 1D film from the target over the pattern diameter next to
 the edge (bounded least squares, ``scipy.optimize.lsq_linear``).
 
+One offset for every ``delta`` does not keep the strip in spec: with the
+default ring profile, spacing 75.5 mm and the added pass 2.7 cm past the
+edge (``along_offset_m`` for 90 % of the target with the raster continued
+at full flow), the fitted flows leave the worst point of the strip (the
+edge itself) 9 to 16 % under the target for an outermost pass 0 to 4.5 cm
+inside (``strip_deviation``).  ``along_placement`` gives, for each
+``delta``, the smallest offset (about the least paint past the edge) at
+which the fitted flows keep the 1D film within ``max_deviation`` of the
+target over the strip: for 9 %, 4.75 cm for a pass on the edge down to
+2.75 cm for one 0.6 spacing inside, and 8 % more paint past the edge than
+the single 2.7 cm offset (7.4 against 6.8 cm of target film per metre of
+edge, averaged over ``delta``).
+
 Example
 -------
 >>> from autoseg_sim.paint.spray_profiles import SprayConfig
@@ -116,3 +129,88 @@ def along_flows(profile: SprayProfile, spacing_m: float, offset_m: float, deltas
                       raster_film(profile, spacing_m, x, inner[:1])], axis=1)
         out.append(lsq_linear(A, 1.0 - fixed, bounds=(0.0, 1.0)).x)
     return np.array(out).reshape(-1, 2)
+
+
+def strip_deviation(profile: SprayProfile, spacing_m: float, offset_m: float, delta_m: float, flows) -> float:
+    """Worst ``|film - 1|`` (a fraction of the target) of the 1D film over the pattern diameter next
+    to a free edge, with the raster's outermost pass ``delta_m`` inside it, a pass added ``offset_m``
+    past it and ``flows`` (2,) (added pass, outermost pass; the other passes at 1)."""
+    R = float(profile.cutoff_radius_m)
+    x = np.linspace(0.0, 2.0 * R, 401)
+    inner = _inner_centres(profile, spacing_m, delta_m)
+    w = np.asarray(flows, dtype=np.float64).reshape(2)
+    f = raster_film(profile, spacing_m, x, np.r_[-float(offset_m), inner], np.r_[w, np.ones(len(inner) - 1)])
+    return float(np.max(np.abs(f - 1.0)))
+
+
+def _box_lsq2(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """argmin |A w - b|^2 over w in [0, 1]^2 (A (k, 2)), exactly: the free optimum if inside the box,
+    else the best of the optima on its four sides."""
+    G, h = A.T @ A, A.T @ b
+    cands = []
+    try:
+        cands.append(np.linalg.solve(G, h))
+    except np.linalg.LinAlgError:
+        pass
+    for i in (0, 1):
+        j = 1 - i
+        for v in (0.0, 1.0):
+            w = np.zeros(2)
+            w[i] = v
+            w[j] = np.clip((h[j] - G[j, i] * v) / G[j, j], 0.0, 1.0) if G[j, j] > 0 else 0.0
+            cands.append(w)
+    ok = [w for w in cands if np.all((w >= -1e-12) & (w <= 1 + 1e-12))]
+    return min(ok, key=lambda w: float(np.sum((A @ w - b) ** 2)))
+
+
+def along_placement(profile: SprayProfile, spacing_m: float, deltas_m, max_deviation: float,
+                    step_m: float = 0.0025) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where to put the pass added past a free edge a raster runs along, and its flows.
+
+    For each distance ``deltas_m`` (q,) of the raster's outermost pass inside the edge (m), the
+    smallest offset past the edge, on a grid ``step_m`` apart up to one spacing, at which the fitted
+    flows (those of ``along_flows``) keep the 1D film within ``max_deviation`` (a fraction of the
+    target) over the pattern diameter next to the edge; where no offset does, the one with the
+    smallest worst deviation.  Returns ``(offsets (q,) m, flows (q, 2) (added pass, outermost pass),
+    worst deviation (q,))``.
+
+    Example
+    -------
+    >>> from autoseg_sim.paint.spray_profiles import SprayConfig
+    >>> o, w, dev = along_placement(SprayConfig().make_profile(), 0.0755, [0.0, 0.0377], 0.09)
+    >>> o.round(4).tolist(), bool(np.all(dev <= 0.09))
+    ([0.0475, 0.03], True)
+    """
+    if not 0.0 < max_deviation < 1.0:
+        raise InputError(f"max_deviation must be in (0, 1), got {max_deviation!r}")
+    if not spacing_m > 0:
+        raise InputError(f"spacing must be > 0, got {spacing_m!r}")
+    R = float(profile.cutoff_radius_m)
+    x = np.linspace(0.0, 2.0 * R, 401)
+    grid = np.arange(1, int(np.floor(float(spacing_m) / step_m + 1e-9)) + 1) * float(step_m)
+    # the collapsed profile once, shifted by interpolation (raster_film evaluates it per pass)
+    xs, g = _collapse(profile)
+    level = float(np.sum(0.5 * (g[1:] + g[:-1]) * np.diff(xs))) / float(spacing_m)
+
+    def film(centres) -> np.ndarray:
+        c = np.asarray(centres, dtype=np.float64).reshape(-1, 1)
+        return np.interp(x[None, :] - c, xs, g, left=0.0, right=0.0).sum(axis=0) / level
+
+    copies = [film([-o]) for o in grid]
+    d_in = np.asarray(deltas_m, dtype=np.float64).reshape(-1)
+    offs, flows, devs = np.zeros(len(d_in)), np.zeros((len(d_in), 2)), np.zeros(len(d_in))
+    for k, d in enumerate(d_in):
+        inner = _inner_centres(profile, spacing_m, d)
+        fixed = film(inner[1:])
+        outer = film(inner[:1])
+        best = None
+        for o, copy in zip(grid, copies):
+            A = np.stack([copy, outer], axis=1)
+            w = _box_lsq2(A, 1.0 - fixed)
+            dev = float(np.max(np.abs(A @ w + fixed - 1.0)))
+            if best is None or dev < best[0] or dev <= max_deviation:
+                best = (dev, o, w)
+            if dev <= max_deviation:
+                break
+        devs[k], offs[k], flows[k] = best
+    return offs, flows, devs

@@ -10,8 +10,8 @@ Example
 -------
 >>> from autoseg_sim.paint.spray_profiles import SprayConfig
 >>> r = resolve_path_options(PathConfig(), SprayConfig(), spacing_m=0.0755, tolerance_fraction=0.1)
->>> round(r["free_edge_cross_m"], 3), round(r["free_edge_along_m"], 3), r["seams"]
-(0.088, 0.027, True)
+>>> round(r["free_edge_cross_m"], 3), r["free_edge_along_m"], round(r["free_edge_along_deviation"], 3), r["seams"]
+(0.088, None, 0.09, True)
 >>> PathConfig(free_edge_cross_m=-0.1)
 Traceback (most recent call last):
 ...
@@ -44,9 +44,11 @@ class PathConfig(ConfigTable):
     free_edge_along_m: float | None = field(default=None, metadata={
         "min": 0.0, "max": 0.5, "unit": "m",
         "doc": "how far past a free edge the pass added beyond a raster running along it lies",
-        "computed": "the spray model's offset at which a raster continued past the edge leaves 1 - tolerance "
-                    "of the target at the edge itself, the worst point of the strip "
-                    "(paint.edge_film.along_offset_m: 2.7 cm for the default ring profile and spacing)"})
+        "computed": "for each distance of the outermost pass inside the edge, the smallest offset at which "
+                    "that pass and the added one, with fitted flows, keep the 1D film next to the edge within "
+                    "0.9 x tolerance of the target (paint.edge_film.along_placement: 4.75 cm for a pass on the "
+                    "edge to 2.75 cm for one 0.6 spacing inside, default ring profile and spacing); a value "
+                    "puts the added pass that far past the edge whatever the distance"})
     seams: bool = field(default=True, metadata={
         "doc": "with [plan] pass_speed = area, the passes' area shares are taken across the seams between "
                "cells, so two cells' outer passes share the strip between them by distance "
@@ -56,7 +58,7 @@ class PathConfig(ConfigTable):
 def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
                          tolerance_fraction: float) -> dict[str, Any]:
     """The ``[path]`` options with the computed defaults filled in (module doc)."""
-    from ..paint.edge_film import along_offset_m, crossing_distance_m
+    from ..paint.edge_film import crossing_distance_m
 
     prof = spray_config.make_profile()
     tol = float(tolerance_fraction)
@@ -67,7 +69,7 @@ def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
         cross = crossing_distance_m(prof, 1.0 - 0.5 * tol)
         source["free_edge_cross_m"] = "edge_film.crossing_distance_m"
     if along is None:
-        along = along_offset_m(prof, spacing_m, 1.0 - tol)
-        source["free_edge_along_m"] = "edge_film.along_offset_m"
+        source["free_edge_along_m"] = "edge_film.along_placement"
     return {"free_edges": bool(config.free_edges), "free_edge_cross_m": float(cross),
-            "free_edge_along_m": float(along), "seams": bool(config.seams), "path_source": source}
+            "free_edge_along_m": None if along is None else float(along),
+            "free_edge_along_deviation": 0.9 * tol, "seams": bool(config.seams), "path_source": source}

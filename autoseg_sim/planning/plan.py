@@ -166,6 +166,12 @@ class PlanConfig(ConfigTable):
                "speeds lower the flow along the pass down to this fraction of the [spray] flow (brush changes "
                "along the path; 0.5 of 300 cm^3/min stays above the bell's 100 cm^3/min floor, [robot] "
                "bell_flow_min_cm3_min, with room for the replay's flow scaling); 1: speed only"})
+    film_max_flow_fraction: float = field(default=1.0, metadata={
+        "gt": 0.0, "max": 2.0,
+        "doc": "where even the slowest speed lays too little film, the film speeds raise the flow along the pass "
+               "up to this fraction of the [spray] flow, counting the flow the pass already has (the outermost "
+               "passes along a free edge, whose flows the free-edge treatment lowered: 1 gives that flow back "
+               "where the edge needs it, and never sprays above the [spray] flow)"})
     film_sample_m: float = field(default=0.02, metadata={
         "min": 0.005, "max": 0.1, "unit": "m",
         "doc": "the film speeds fit the film at samples of the paint target this far apart (the film varies "
@@ -284,6 +290,7 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "speed_knot_m": float(config.speed_knot_m if config.speed_knot_m else spacing),
         "film_sample_m": float(config.film_sample_m),
         "film_min_flow_fraction": float(config.film_min_flow_fraction),
+        "film_max_flow_fraction": float(config.film_max_flow_fraction),
         "path_smoothing_m": float(config.path_smoothing_m),
         "axis_smoothing_m": float(config.axis_smoothing_m if config.axis_smoothing_m is not None
                                   else 6.0 * config.path_smoothing_m),

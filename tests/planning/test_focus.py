@@ -48,7 +48,8 @@ def test_focus_passes_within_the_limit_and_off_the_holes(focus_plan):
     assert ck.distance(P).max() < 1e-5
     mid = np.concatenate([0.5 * (q[1:] + q[:-1]) for q in own if len(q) > 1])
     assert ck.distance(mid).max() < 3e-3
-    bound = r.parameters["free_edge_cross_m"] + r.parameters["free_edge_along_m"]  # an edge pass, extended
+    along = r.parameters["free_edge_along_m"] or r.modifiers["free_edges"]["along_offsets_m"][1]
+    bound = r.parameters["free_edge_cross_m"] + along  # an edge pass, extended
     assert ck.distance(np.concatenate(extra)).max() <= bound + 0.01
     # the cells tile the body
     st = r.segmentation.stage("path")

@@ -25,7 +25,9 @@ def test_defaults_follow_the_spray_model_and_the_tolerance(tolerance):
     r = resolve_path_options(PathConfig(), sc, spacing_m=0.09, tolerance_fraction=tolerance)
     prof = sc.make_profile()
     assert r["free_edge_cross_m"] == pytest.approx(crossing_distance_m(prof, 1.0 - tolerance / 2))
-    assert r["free_edge_along_m"] == pytest.approx(along_offset_m(prof, 0.09, 1.0 - tolerance))
+    # the pass added along an edge is placed by edge_film.along_placement, within 0.9 x tolerance in 1D
+    assert r["free_edge_along_m"] is None and r["free_edge_along_deviation"] == pytest.approx(0.9 * tolerance)
+    assert r["path_source"]["free_edge_along_m"] == "edge_film.along_placement"
     assert r["path_source"]["free_edge_cross_m"] == "edge_film.crossing_distance_m"
     given = resolve_path_options(PathConfig(free_edge_cross_m=0.05), sc, spacing_m=0.09, tolerance_fraction=tolerance)
     assert given["free_edge_cross_m"] == 0.05 and given["path_source"]["free_edge_cross_m"] == "config"
@@ -36,7 +38,7 @@ def test_the_default_ring_profile_gives_the_1d_figures():
     # continued 2.7 cm past an edge leaves 90 % there
     p = resolve_parameters(PlanConfig(), SprayConfig())
     assert p["free_edge_cross_m"] == pytest.approx(0.088, abs=0.001)
-    assert p["free_edge_along_m"] == pytest.approx(0.027, abs=0.001)
+    assert along_offset_m(SprayConfig().make_profile(), p["spacing_m"], 0.9) == pytest.approx(0.027, abs=0.001)
     assert p["free_edges"] and p["seams"]
 
 

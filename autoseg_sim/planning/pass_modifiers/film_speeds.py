@@ -15,6 +15,14 @@ least-squares sense, with
 * the bell's speed inside ``[min_speed_m_s, max_speed_m_s]`` (the 0.6-1.5
   m/s TCP speeds of robot bells, Duerr and ABB bell data sheets), on every
   pass, taking the surface-to-bell speed ratio of the pass into account;
+  past either end of that range the flow changes instead (``min_flow_fraction``
+  .. ``max_flow_fraction`` of the nominal flow, counting the flow the pass
+  already has): a pass crowded at a seam or a fill pass lays less than its
+  top speed would, and the outermost passes along a free edge, whose flows
+  the free-edge treatment set from the 1D optimum, get flow back where the
+  film at the edge needs more than their slowest speed gives (on
+  ``extruded_hole`` the passes along the panel's long edges: the film in the
+  2 cm next to them was 35-37 um against 40 with both passes at 0.6 m/s);
 * the change of the dwell between neighbouring coefficients limited so that
   the tangential acceleration of the bell stays under ``max_acceleration_m_s2``:
   for dwell ``c(s)`` relative to the nominal speed ``v`` the bell speed is
@@ -160,7 +168,9 @@ class FilmSpeeds:
     """target_m : target film, m; tolerance : the in-spec fraction (under 1 - tolerance counts as under
     target); speed_m_s : nominal pass speed; min_speed_m_s, max_speed_m_s : bell speed range, m/s;
     min_flow_fraction : where the top speed does not thin the film enough, the flow falls, down to this
-    fraction of the nominal flow counting the flow the pass already has (passes along free edges); knot_m : dwell knot spacing along passes, m; max_acceleration_m_s2 : tangential acceleration limit of
+    fraction of the nominal flow counting the flow the pass already has (passes along free edges);
+    max_flow_fraction : where even the slowest speed does not lay enough film, the flow rises, up to this
+    fraction of the nominal flow counting the flow the pass already has; knot_m : dwell knot spacing along passes, m; max_acceleration_m_s2 : tangential acceleration limit of
     the bell; sample_m : sample spacing on the paint target, m; standoff_m, smoothing_m, speed_reference :
     (and axis_smoothing_m, speed_smoothing_m) as the linking paints the passes; regularisation : weight of |x - 1|^2 (module doc of ``dwell_qp``);
     rounds : at most this many solves to hold the acceleration limit."""
@@ -175,6 +185,7 @@ class FilmSpeeds:
     sample_m: float
     standoff_m: float
     min_flow_fraction: float = 1.0
+    max_flow_fraction: float = 1.0
     smoothing_m: float = 0.0
     axis_smoothing_m: float | None = None
     speed_smoothing_m: float = 0.0
@@ -191,6 +202,7 @@ class FilmSpeeds:
                    max_acceleration_m_s2=float(p["max_tcp_acceleration_m_s2"]),
                    sample_m=float(p["film_sample_m"]), standoff_m=float(p["standoff_m"]),
                    min_flow_fraction=float(p["film_min_flow_fraction"]),
+                   max_flow_fraction=float(p.get("film_max_flow_fraction", 1.0)),
                    smoothing_m=float(p["path_smoothing_m"]), speed_reference=str(p["speed_reference"]),
                    axis_smoothing_m=p.get("axis_smoothing_m"), speed_smoothing_m=float(p.get("speed_smoothing_m", 0.0)))
 
@@ -217,7 +229,7 @@ class FilmSpeeds:
             context.report[self.name] = {"optimised": False, "reason": "no passes or no paint target to sample"}
             return passes
         cols, wts, vnom = [], [], np.zeros(n)
-        rho_lo, rho_hi, flow_lo = np.full(n, np.inf), np.zeros(n), np.ones(n)
+        rho_lo, rho_hi, flow_lo, flow_hi = np.full(n, np.inf), np.zeros(n), np.ones(n), np.zeros(n)
         for p, e, o in zip(passes, ex, offset):
             if e is None:
                 continue
@@ -229,13 +241,16 @@ class FilmSpeeds:
             np.minimum.at(rho_lo, (c + o).ravel(), r)
             np.maximum.at(rho_hi, (c + o).ravel(), r)
             np.minimum.at(flow_lo, (c + o).ravel(), np.repeat(e.flow, 3))
+            np.maximum.at(flow_hi, (c + o).ravel(), np.repeat(e.flow, 3))
         rho_hi[rho_hi == 0] = 1.0
         rho_lo[~np.isfinite(rho_lo)] = 1.0
         rho = rho_hi
+        flow_hi[flow_hi == 0] = 1.0
         # the bell's speed v rho / x within [min, max] wherever coefficient x acts; below the top speed's
-        # dwell the flow falls instead, down to min_flow_fraction
+        # dwell the flow falls instead, down to min_flow_fraction, above the slowest speed's it rises, up to
+        # max_flow_fraction (both of the nominal flow, counting the flow the pass already has)
         lo_speed = vnom * rho_hi / self.max_speed_m_s
-        hi = vnom * rho_lo / self.min_speed_m_s
+        hi = vnom * rho_lo / self.min_speed_m_s * np.maximum(1.0, self.max_flow_fraction / np.maximum(flow_hi, 1e-9))
         lo = lo_speed * np.minimum(1.0, self.min_flow_fraction / np.maximum(flow_lo, 1e-9))
         bad = lo > hi
         lo[bad] = hi[bad] = 0.5 * (lo[bad] + hi[bad])
@@ -256,19 +271,24 @@ class FilmSpeeds:
         acc = np.concatenate([prof[2] for prof in profiles if prof is not None])
         allc, allw = np.concatenate(cols), np.concatenate(wts)
         vr = np.concatenate([e.speed_m_s * e.ratio for e in live])
-        bell_speed = vr / np.maximum(np.einsum("kj,kj->k", allw, sol.x[allc]), vr / self.max_speed_m_s)
+        bell_speed = vr / np.clip(np.einsum("kj,kj->k", allw, sol.x[allc]), vr / self.max_speed_m_s,
+                                  vr / self.min_speed_m_s)
         out = []
+        raised = 0.0
         for p, e, prof in zip(passes, ex, profiles):
             if e is None:
                 out.append(p)
                 continue
             d, fl = prof[0], prof[1]
+            up = fl > 1 + 1e-6
+            raised += float(np.sum(np.diff(e.point_s) * (up[1:] | up[:-1])))
             if p.closed:
                 d, fl = d[:-1], fl[:-1]
             flow = fl if p.flow is None else np.asarray(p.flow, dtype=np.float64) * fl
             out.append(replace(p, speed_scale=1.0 / d, flow=None if np.all(flow == 1.0) else flow))
         context.report[self.name] = self._record(sol, A, t, smp, hi, out, acc, rounds, infl.pairs, n, bell_speed,
                                                  iterations)
+        context.report[self.name]["flow_raised_length_m"] = raised
         return out
 
     def _solve(self, qp, limit, floor, pi, ex, offset, vnom, rho_lo):
@@ -309,10 +329,11 @@ class FilmSpeeds:
         path's own speed ratio changes are not counted) with the coefficient pairs acting there."""
         c, w, m = dwell_basis(e.point_s, e.length_m, self.knot_m)
         xs = np.einsum("kj,kj->k", w, x[o + c])
-        d = np.maximum(xs, e.speed_m_s * e.point_ratio / self.max_speed_m_s)
+        vr = e.speed_m_s * e.point_ratio
+        d = np.clip(xs, vr / self.max_speed_m_s, vr / self.min_speed_m_s)
         fl = xs / d
         rm = float(np.median(e.point_ratio))
-        v = e.speed_m_s * rm / np.maximum(xs, e.speed_m_s * rm / self.max_speed_m_s)
+        v = e.speed_m_s * rm / np.clip(xs, e.speed_m_s * rm / self.max_speed_m_s, e.speed_m_s * rm / self.min_speed_m_s)
         ds = np.diff(e.point_s) * rm
         a = np.divide(np.abs(np.diff(v * v)), 2.0 * ds, out=np.zeros(len(ds)), where=ds > 1e-12)
         mid = 0.5 * (e.point_s[:-1] + e.point_s[1:])
@@ -372,7 +393,7 @@ class FilmSpeeds:
             "iterations": int(iterations), "status": sol.status, "solves": int(rounds),
             "speed_range_m_s": [self.min_speed_m_s, self.max_speed_m_s],
             "bell_speed_used_m_s": [float(bell_speed.min()), float(bell_speed.max())],
-            "min_flow_fraction": self.min_flow_fraction,
+            "min_flow_fraction": self.min_flow_fraction, "max_flow_fraction": self.max_flow_fraction,
             "flow_used": [float(min((np.min(p.flow) for p in out if p.flow is not None), default=1.0)),
                           float(max((np.max(p.flow) for p in out if p.flow is not None), default=1.0))],
             "flow_lowered_length_m": float(sum(np.sum(np.linalg.norm(np.diff(p.points, axis=0), axis=1)

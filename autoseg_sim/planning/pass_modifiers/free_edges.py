@@ -20,10 +20,13 @@ cell layout:
 * **along**: where a pass runs along a free edge (tangents within
   ``along_deg``) no more than ``0.6 x spacing`` inside it, with no pass
   between it and the edge, the stretch is copied outwards in its tangent
-  plane to ``along_m`` past the edge.  The copy's flow and that of the
-  copied stretch are the 1D optimum for the pass's distance ``delta``
-  inside the edge (``edge_film.along_flows``: e.g. 0.66 and 0.70 for a pass
-  on the edge, 1.0 and 0.92 half a spacing inside, 2.7 cm past); copies of
+  plane past the edge, as far as the film next to the edge needs: the
+  smallest offset at which the 1D optimum of the copy's flow and that of
+  the copied stretch keeps the strip within 0.9 x tolerance of the target,
+  for the pass's distance ``delta`` inside the edge
+  (``edge_film.along_placement``: 4.75 cm past with flows 0.62 and 0.88
+  for a pass on the edge, 3 cm past with 1.0 and 0.95 half a spacing
+  inside; the single 2.7 cm offset left the edge 9-16 % under); copies of
   stretches that reach the pass's extended end go on through the
   extension.  The copies are ``Pass.edge`` passes of the same cell.
 
@@ -52,11 +55,11 @@ Example
 >>> out = FreeEdgeExtension(spacing_m=0.0755, step_m=0.015).modify(ps, ctx)
 >>> [round(float(p.points[:, 0].min()), 3) for p in out[:1]], len(out), sum(p.edge for p in out)
 ([-0.088], 6, 2)
->>> sorted(round(float(p.points[:, 1].mean()), 3) for p in out if p.edge)   # 2.7 cm past both long edges
-[-0.027, 0.327]
+>>> sorted(round(float(p.points[:, 1].mean()), 3) for p in out if p.edge)   # about 3 cm past both long edges
+[-0.03, 0.331]
 >>> e = [p for p in out if p.edge][0]; o = out[0]           # the outermost pass is 3.77 cm inside
 >>> round(float(np.median(e.flow)), 2), round(float(np.median(o.flow)), 2)
-(1.0, 0.92)
+(1.0, 0.95)
 """
 from __future__ import annotations
 
@@ -99,8 +102,11 @@ class FreeEdgeExtension:
     spacing_m : pass spacing, m;  step_m : point step along passes, m
     cross_m : how far past a free edge, across it, a crossing pass keeps spraying (default 0.088 m,
         ``[path] free_edge_cross_m`` for the default spray model)
-    along_m : how far past an edge the pass added along it lies (default 0.027 m, ``[path]
-        free_edge_along_m`` for the default spray model and spacing)
+    along_m : how far past an edge the pass added along it lies (``[path] free_edge_along_m``); None
+        (the default): for each distance of the pass it copies inside the edge, the smallest offset at
+        which the 1D film next to the edge stays within ``along_deviation`` of the target
+        (``edge_film.along_placement``)
+    along_deviation : that bound, a fraction of the target (default 0.09: 0.9 x the +-10 % tolerance)
     max_cross_factor : the extension along a pass is at most this x ``cross_m`` (default 2)
     along_deg : a pass runs along an edge when its tangent is within this angle of it (default 35)
     end_tol_m : a pass end this close to a border lies on it (default 1.5 x step)
@@ -109,7 +115,8 @@ class FreeEdgeExtension:
     spacing_m: float
     step_m: float
     cross_m: float = 0.088
-    along_m: float = 0.027
+    along_m: float | None = None
+    along_deviation: float = 0.09
     max_cross_factor: float = 2.0
     along_deg: float = 35.0
     end_tol_m: float | None = None
@@ -117,8 +124,10 @@ class FreeEdgeExtension:
 
     @classmethod
     def from_parameters(cls, p: Mapping[str, Any]) -> "FreeEdgeExtension":
+        along = p.get("free_edge_along_m")
         return cls(spacing_m=float(p["spacing_m"]), step_m=float(p["sample_step_m"]),
-                   cross_m=float(p["free_edge_cross_m"]), along_m=float(p["free_edge_along_m"]))
+                   cross_m=float(p["free_edge_cross_m"]), along_m=None if along is None else float(along),
+                   along_deviation=float(p.get("free_edge_along_deviation", 0.09)))
 
     # ------------------------------------------------------------------ API
     def modify(self, passes: Sequence[Pass], context) -> list[Pass]:
@@ -149,7 +158,10 @@ class FreeEdgeExtension:
                 cell_passes += self._along(cell_passes, B, idx, tree, context, rec, other_tree)
             out.extend(cell_passes)
         rec["added_paint_m2"] = self.spacing_m * (rec["extension_m"] + rec["edge_pass_paint_m"])
+        table = self._flow_table(context)
         context.report[self.name] = dict(rec, cross_m=self.cross_m, along_m=self.along_m,
+                                         along_offsets_m=[float(table[1].min()), float(table[1].max())],
+                                         along_worst_deviation_1d=float(table[3].max()),
                                          free_edge_length_m=B.lengths()["free"],
                                          open_border_length_m=B.lengths()["open"])
         return out
@@ -238,7 +250,7 @@ class FreeEdgeExtension:
         taken = cKDTree(pts)
         levels = np.array([q.level_m for q in cell_passes])
         lo, hi = float(levels.min()), float(levels.max())
-        deltas, flows = self._flow_table(context)
+        deltas, offsets, flows, _ = self._flow_table(context)
         mult = [np.ones(len(q.points)) for q in cell_passes]
         new_pts: list[np.ndarray] = []
         out: list[Pass] = []
@@ -256,13 +268,14 @@ class FreeEdgeExtension:
             T = _unit(T - np.einsum("ij,ij->i", T, Ni)[:, None] * Ni)
             along = np.abs(np.einsum("ij,ij->i", T, B.tangent[jj])) >= cos_al
             w = _unit(u - np.einsum("ij,ij->i", u, Ni)[:, None] * Ni)
-            off = self.along_m
+            dc = np.clip(delta, deltas[0], deltas[-1])
+            off = np.interp(dc, deltas, offsets)
             ok = along & (delta >= -0.25 * self.step_m) & (delta <= 0.6 * d) & (dist <= 0.75 * d) & (off > 0)
             Q = Pi + (np.maximum(delta, 0.0) + off)[:, None] * w
             if ok.any():
                 # the copy lies past the edge, off the surface (not across a seam onto the next cell)
                 _, _, _, dq = context.closest.query(Q[ok])
-                ok[np.flatnonzero(ok)[dq < 0.5 * off]] = False
+                ok[np.flatnonzero(ok)[dq < 0.5 * off[ok]]] = False
             if ok.any():
                 near = taken.query_ball_point(Q[ok], 0.5 * d)
                 clash = np.array([any(owner[m] != k for m in nb) for nb in near], dtype=bool)
@@ -272,7 +285,6 @@ class FreeEdgeExtension:
                 if other_tree is not None:
                     clash |= np.array([len(nb) > 0 for nb in other_tree.query_ball_point(Q[ok], 0.5 * d)], dtype=bool)
                 ok[np.flatnonzero(ok)[clash]] = False
-            dc = np.clip(delta, deltas[0], deltas[-1])
             w_copy = np.interp(dc, deltas, flows[:, 0])
             w_outer = np.interp(dc, deltas, flows[:, 1])
             for r0, r1 in _runs(ok):
@@ -292,7 +304,10 @@ class FreeEdgeExtension:
                     seg_f = np.concatenate([seg_f, np.full(len(P) - b, seg_f[-1])])
                     m1 = len(P)
                 closed = bool(q.closed and r0 == 0 and r1 == len(Pi) and a == 0 and b == len(P))
-                seg_Q, seg_N = self._snap(seg_Q, seg_N, np.full(len(seg_Q), off), context)
+                n_pre = a if (r0 == 0 and a > 0) else 0
+                n_post = len(P) - b if (r1 == len(Pi) and b < len(P)) else 0
+                seg_off = np.r_[np.full(n_pre, off[r0]), off[r0:r1], np.full(n_post, off[r1 - 1])]
+                seg_Q, seg_N = self._snap(seg_Q, seg_N, seg_off, context)
                 level = q.level_m
                 if len(cell_passes) > 1:
                     level = lo - 1e-6 if q.level_m <= lo else (hi + 1e-6 if q.level_m >= hi else q.level_m)
@@ -321,18 +336,26 @@ class FreeEdgeExtension:
                 cell_passes[k] = replace(q, flow=base * mult[k])
         return out
 
-    def _flow_table(self, context) -> tuple[np.ndarray, np.ndarray]:
-        """``(deltas (q,), flows (q, 2))``: ``edge_film.along_flows`` of the spray model on a grid of
-        outermost-pass positions 0 .. 0.6 spacing inside the edge (cached per modifier)."""
+    def _flow_table(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(deltas (q,), offsets (q,), flows (q, 2), worst 1D deviation (q,))`` on a grid of
+        outermost-pass positions 0 .. 0.6 spacing inside the edge: ``edge_film.along_placement`` of the
+        spray model, or ``along_flows`` at the fixed ``along_m`` (cached per modifier)."""
         key = "_along_table"
         if getattr(self, key, None) is None:
-            from ...paint.edge_film import along_flows
+            from ...paint.edge_film import along_flows, along_placement, strip_deviation
             from ...paint.spray_profiles import SprayConfig
 
             spray = context.spray if context.spray is not None else SprayConfig()
+            prof = spray.make_profile()
             deltas = np.linspace(0.0, 0.6 * self.spacing_m, 13)
-            object.__setattr__(self, key, (deltas, along_flows(spray.make_profile(), self.spacing_m,
-                                                                self.along_m, deltas)))
+            if self.along_m is None:
+                offsets, flows, dev = along_placement(prof, self.spacing_m, deltas, self.along_deviation)
+            else:
+                offsets = np.full(len(deltas), float(self.along_m))
+                flows = along_flows(prof, self.spacing_m, self.along_m, deltas)
+                dev = np.array([strip_deviation(prof, self.spacing_m, self.along_m, dd, ww)
+                                for dd, ww in zip(deltas, flows)])
+            object.__setattr__(self, key, (deltas, offsets, flows, dev))
         return getattr(self, key)
 
     def _inner_range(self, q: Pass) -> tuple[int, int]:

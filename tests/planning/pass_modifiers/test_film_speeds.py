@@ -147,3 +147,36 @@ def test_the_linking_paints_each_segment_at_its_film_speed():
         np.testing.assert_allclose(v[idx], want, rtol=1e-9)
         checked += len(idx)
     assert checked > 100 and any(np.ptp(p.speed_scale) > 0.01 for p in r.passes)
+
+
+@pytest.mark.parametrize("max_flow", [1.0, 0.7])
+def test_the_flow_rises_back_where_the_slowest_speed_lays_too_little(max_flow):
+    """Parallel passes whose flow was lowered to 0.7 (as the free-edge treatment does next to an edge):
+    at the slowest speed, 0.6 m/s against the nominal 0.745, they lay 0.7 x 0.745 / 0.6 = 87 % of the
+    target, out of spec.  With ``max_flow_fraction`` 1 the flow rises (never above the nominal) and the
+    film reaches the target; with 0.7 it cannot rise and the film stays at 87 %."""
+    from dataclasses import replace
+
+    s = Surface(*plane(1.6, 1.6, edge_length=0.04))
+    C = s.face_centroids
+    mid = (np.abs(C[:, 0] - 0.8) < 0.3) & (np.abs(C[:, 1] - 0.8) < 0.3)
+    spacing = 0.0755470251762
+    levels = np.arange(spacing / 2, 1.6, spacing)
+    ps = [replace(p.with_cell(0), flow=np.full(len(p.points), 0.7))
+          for p in PassExtractor(s, 0.015).passes(s.vertices[:, 1], levels)]
+    fs = FilmSpeeds(target_m=40e-6, tolerance=0.1, speed_m_s=0.745, min_speed_m_s=0.6, max_speed_m_s=1.5,
+                    knot_m=spacing, max_acceleration_m_s2=2.0, sample_m=0.02, standoff_m=0.2,
+                    max_flow_fraction=max_flow)
+    ctx = PassContext(s, s, np.zeros(s.n_faces, np.int64), {}, SprayConfig(), target_faces=mid)
+    out = fs.modify(ps, ctx)
+    r = ctx.report["film_speeds"]
+    flows = np.concatenate([p.flow for p in out])
+    assert flows.max() <= max_flow + 1e-9
+    speeds = np.concatenate([0.745 * p.speed_scale for p in out])
+    assert speeds.min() >= 0.6 * (1 - 1e-6)
+    if max_flow == 1.0:
+        assert flows.max() > 0.8 and r["flow_raised_length_m"] > 0
+        assert r["rms_after"] < 0.03 and r["model_in_spec_after"] > 0.99
+    else:
+        assert r["flow_raised_length_m"] == 0.0
+        assert r["rms_after"] > 0.1 and r["model_in_spec_after"] < 0.01
