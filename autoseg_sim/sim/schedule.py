@@ -1,0 +1,360 @@
+"""Scheduling two robots' timelines apart: waits, with the spray off, where they would touch.
+
+Each robot runs its own joint timeline from t = 0 (``replay``): states at
+``time_s (n,)`` with joint vectors ``q (n, dof)``, joint-linear in between, and
+parked at its first / last state before / after.  On the common timeline the two
+robots may come within the collision margin of each other.  ``schedule_apart``
+removes such contacts by delaying one robot at a time:
+
+1. The common timeline is sampled at every state of either robot and wherever a
+   robot's joint step since the last sample would exceed ``step``
+   (``sample_times``; the samples the collision report uses), and the injected
+   ``contact(Qa, Qb)`` says at which samples the two robots touch.
+2. At the first contact, the conflict is the run of touching samples
+   ``[t_c, t_c2]``.  For each robot a wait is tried at its hold points before
+   ``t_c`` (states where it may wait, ``may_wait``: the spray is off there; the
+   first state of each such stretch, the latest first): the robot stays at that
+   state for ``w`` seconds, then goes on with the rest of its timeline ``w`` later.
+   ``w`` grows from the state's smallest wait by doubling, and the first ``w``
+   after which the common timeline from the hold point to ``t_c2 + w`` is free of
+   contact (the held pose clear of the other robot's motion, and the robot's own
+   way into the conflict clear after it) is narrowed by bisection.
+3. Of the waits found the one is kept that lengthens the cycle (the longer
+   robot's end) least, then the shortest; the contact-free prefix of the timeline
+   grows to ``t_c2 + w``, and the next contact is looked for after it.  A conflict
+   that no wait resolves is kept as residual, and so is anything left after
+   ``max_iterations`` waits.
+
+A wait is a stop: the robot brakes to rest at the held state and starts again.
+With the time scaling's acceleration rule (``time_scaling``: the velocity change
+at a state fits ``amax`` over the half segments on either side) a wait of
+duration ``w`` fits as soon as ``w >= 2 |v| / amax`` for the velocity ``v`` of
+either segment at the state, every joint (``min_wait_s``).
+
+Pure functions on arrays; the contact test is a callback (the replay passes one
+that poses both robots in PyBullet), so the schedule is tested without a booth.
+
+Example
+-------
+Two point "robots" on a line, 1 m apart, each moving 1 m towards the other over
+1 s and back (at 1 m/s); they touch when closer than 0.1 m.  Robot 1 may wait
+at its start only:
+
+>>> import numpy as np
+>>> t = np.linspace(0.0, 2.0, 21)
+>>> qa = np.r_[np.linspace(0, 0.5, 11), np.linspace(0.5, 0, 11)[1:]][:, None]
+>>> qb = 1.0 - qa
+>>> touch = lambda A, B: np.abs(A[:, 0] - B[:, 0]) < 0.1
+>>> s = schedule_apart([t, t], [qa, qb], [np.zeros(21, bool), np.r_[True, np.zeros(20, bool)]],
+...                    touch, step=0.01, wait_step_s=0.05)
+>>> [(w.robot, w.index) for w in s.waits], s.residual
+([(1, 0)], ())
+>>> 0.2 <= s.waits[0].duration_s <= 0.225   # delayed by w, they keep 0.5 w apart: w = 0.2 s
+True
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..arrayops import sorted_unique
+
+#: Most waits ``schedule_apart`` inserts before it reports what is left as residual.
+MAX_ITERATIONS = 50
+#: Shortest wait tried, seconds (the doubling starts here, the bisection stops at half of it).
+WAIT_STEP_S = 0.25
+#: Hold points tried per robot and conflict, the latest first.
+MAX_HOLD_POINTS = 6
+#: Samples handed to the contact callback at once (the check stops at the first chunk that touches).
+CHUNK = 256
+
+Contact = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Wait:
+    """Robot ``robot`` stays at its state ``index`` (an index into its own timeline as given)
+    for ``duration_s`` seconds, from ``start_s`` on the scheduled timeline."""
+
+    robot: int
+    index: int
+    start_s: float
+    duration_s: float
+
+    def to_dict(self) -> dict:
+        return {"robot": int(self.robot), "index": int(self.index), "start_s": float(self.start_s),
+                "duration_s": float(self.duration_s)}
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """What ``schedule_apart`` returns.
+
+    ``time_s``: per robot ``(n_r,)`` the scheduled time of each given state (a wait at state
+    ``k`` shifts the states after it); ``waits``: in the order they were found; ``residual``:
+    ``(start, end)`` of the contact runs left on the scheduled timeline, seconds.
+    """
+
+    time_s: tuple[np.ndarray, ...]
+    waits: tuple[Wait, ...]
+    residual: tuple[tuple[float, float], ...]
+
+    @property
+    def wait_s(self) -> float:
+        """Total waiting time of all robots, seconds."""
+        return float(sum(w.duration_s for w in self.waits))
+
+    def waits_of(self, robot: int) -> list[Wait]:
+        """The waits of one robot, by state index."""
+        return sorted((w for w in self.waits if w.robot == robot), key=lambda w: w.index)
+
+
+def shifted_times(time_s: np.ndarray, waits: Sequence[tuple[int, float]]) -> np.ndarray:
+    """(n,) state times after waits ``(index, duration)``: every state after ``index`` is later.
+
+    >>> shifted_times(np.array([0.0, 1.0, 2.0]), [(0, 0.5)]).tolist()
+    [0.0, 1.5, 2.5]
+    """
+    t = np.array(time_s, float)
+    for k, w in waits:
+        t[int(k) + 1:] += float(w)
+    return t
+
+
+def held_timeline(time_s: np.ndarray, q: np.ndarray, waits: Sequence[tuple[int, float]]):
+    """The joint timeline with each wait as a repeated state: ``(time (n+W,), q (n+W, dof),
+    source (n+W,) int)`` where ``source`` is the given state each row repeats.
+
+    >>> t, q, src = held_timeline(np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), [(0, 2.0)])
+    >>> t.tolist(), q[:, 0].tolist(), src.tolist()
+    ([0.0, 2.0, 3.0], [0.0, 0.0, 1.0], [0, 0, 1])
+    """
+    t = shifted_times(time_s, waits)
+    q = np.asarray(q, float)
+    by = {}
+    for k, w in waits:
+        by[int(k)] = by.get(int(k), 0.0) + float(w)
+    src = np.repeat(np.arange(len(t)), [2 if k in by else 1 for k in range(len(t))])
+    tt = t[src].copy()
+    dup = np.r_[False, src[1:] == src[:-1]]
+    tt[dup] += np.array([by[int(k)] for k in src[dup]])
+    return tt, q[src], src
+
+
+def sample_times(timelines: Sequence[tuple[np.ndarray, np.ndarray]], step: float) -> np.ndarray:
+    """(m,) sorted sample times of the common timeline: every state of every robot, and inside a
+    segment ``ceil(max |dq| / step) - 1`` evenly spaced times, so that no joint moves more than
+    ``step`` between two samples of its own robot.
+
+    >>> sample_times([(np.array([0.0, 1.0]), np.array([[0.0], [0.3]]))], 0.1).round(3).tolist()
+    [0.0, 0.333, 0.667, 1.0]
+    """
+    times = []
+    for t, q in timelines:
+        if len(t) == 0:
+            continue
+        times.append(np.asarray(t, float))
+        if len(t) > 1:
+            steps = np.max(np.abs(np.diff(q, axis=0)), axis=1)
+            nsub = np.ceil(steps / step).astype(int)
+            idx = np.flatnonzero(nsub > 1)
+            cnt = nsub[idx] - 1
+            seg = np.repeat(idx, cnt)
+            j = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt) + 1
+            f = j / nsub[seg]  # the same numbers as np.arange(1, nsub) / nsub per segment
+            times.append(t[seg] + f * (t[seg + 1] - t[seg]))
+    return sorted_unique(np.concatenate(times)) if times else np.zeros(0)
+
+
+def _window(time_s: np.ndarray, q: np.ndarray, a: float, b: float):
+    """The states of a timeline from the last one at or before ``a`` to the first at or after ``b``
+    (the samples in ``[a, b]`` come out of them as out of the whole timeline)."""
+    i = max(int(np.searchsorted(time_s, a, side="right")) - 1, 0)
+    j = min(int(np.searchsorted(time_s, b, side="left")) + 1, len(time_s)) if math.isfinite(b) else len(time_s)
+    return time_s[i:j], q[i:j]
+
+
+def joints_at(time_s: np.ndarray, q: np.ndarray, ts: np.ndarray) -> np.ndarray:
+    """(m, dof) joint vectors at times ``ts`` (joint-linear; first / last state outside)."""
+    return np.stack([np.interp(ts, time_s, q[:, j]) for j in range(q.shape[1])], axis=1)
+
+
+def min_wait_s(time_s: np.ndarray, q: np.ndarray, acceleration_limits) -> np.ndarray:
+    """(n,) shortest wait at each state that the acceleration rule allows: ``2 |v| / amax``,
+    the largest over both segments at the state and every joint (module doc).
+
+    >>> min_wait_s(np.array([0.0, 1.0, 2.0]), np.array([[0.0], [1.0], [1.0]]), [4.0]).tolist()
+    [0.5, 0.5, 0.0]
+    """
+    t = np.asarray(time_s, float)
+    q = np.asarray(q, float)
+    n = len(t)
+    out = np.zeros(n)
+    if n < 2:
+        return out
+    amax = np.asarray(acceleration_limits, float).reshape(-1)
+    need = np.max(2.0 * np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None] / amax, axis=1)  # (n-1,)
+    out[:-1] = need
+    out[1:] = np.maximum(out[1:], need)
+    return out
+
+
+class _Scheduler:
+    def __init__(self, time_s, q, may_wait, contact, step, min_wait, wait_step_s):
+        self.t0 = [np.asarray(t, float) for t in time_s]
+        self.q = [np.asarray(x, float).reshape(len(t), -1) for t, x in zip(self.t0, q)]
+        self.may = [np.asarray(m, bool) for m in may_wait]
+        self.contact = contact
+        self.step = float(step)
+        self.min_wait = min_wait
+        self.wait_step = float(wait_step_s)
+        self.waits: list[list[tuple[int, float]]] = [[], []]
+        # hold points: the first state of each stretch where the robot may wait
+        self.holds = [np.flatnonzero(m & ~np.r_[False, m[:-1]]) for m in self.may]
+
+    def timeline(self, r: int, extra: tuple[int, float] | None = None):
+        waits = self.waits[r] + ([extra] if extra else [])
+        t, q, _ = held_timeline(self.t0[r], self.q[r], waits)
+        return t, q
+
+    def first_contact(self, lines, t_from: float, t_to: float = math.inf):
+        """First run ``(t_c, t_c2)`` of touching samples in ``[t_from, t_to]`` (a run still
+        touching at ``t_to`` ends there), or None."""
+        lines = [_window(t, q, t_from, t_to) for t, q in lines]
+        ts = sample_times(lines, self.step)
+        ts = ts[(ts >= t_from) & (ts <= t_to)]
+        start = last = None
+        for a in range(0, len(ts), CHUNK):
+            chunk = ts[a:a + CHUNK]
+            hit = np.asarray(self.contact(joints_at(*lines[0], chunk), joints_at(*lines[1], chunk)), bool)
+            if start is None:
+                if not hit.any():
+                    continue
+                i = int(np.argmax(hit))
+                start = float(chunk[i])
+                chunk, hit = chunk[i:], hit[i:]
+            if not hit.all():
+                j = int(np.argmin(hit))
+                return start, float(chunk[j - 1]) if j > 0 else last
+            last = float(chunk[-1])
+        return None if start is None else (start, last)
+
+    def free_with(self, r: int, k: int, w: float, t_hold: float, t_end: float) -> bool:
+        lines = [self.timeline(0), self.timeline(1)]
+        lines[r] = self.timeline(r, (k, w))
+        return self.first_contact(lines, t_hold, t_end) is None
+
+    def try_robot(self, r: int, t_c: float, t_c2: float):
+        """The best wait ``(k, w)`` of robot ``r`` for the conflict at ``[t_c, t_c2]``, or None."""
+        o = 1 - r
+        t_r = shifted_times(self.t0[r], self.waits[r])
+        t_o_end = float(shifted_times(self.t0[o], self.waits[o])[-1])
+        holds = [int(k) for k in self.holds[r] if t_r[k] <= t_c + 1e-12][::-1][:MAX_HOLD_POINTS]
+        for k in holds:
+            t_hold = float(t_r[k])
+            base = max(float(self.min_wait[r][k]), self.wait_step)
+            cap = max(t_o_end - t_hold, 0.0) + 2.0 * base
+            lo, w = 0.0, base
+            found = None
+            while True:
+                if self.free_with(r, k, w, t_hold, t_c2 + w):
+                    found = w
+                    break
+                if w >= cap:
+                    break
+                lo, w = w, min(2.0 * w, cap)
+            if found is None:
+                continue
+            lo = max(lo, base)
+            if lo < found:  # narrow down, every candidate checked
+                a, b = lo, found
+                if not self.free_with(r, k, a, t_hold, t_c2 + a):
+                    while b - a > 0.5 * self.wait_step:
+                        m = 0.5 * (a + b)
+                        if self.free_with(r, k, m, t_hold, t_c2 + m):
+                            b = m
+                        else:
+                            a = m
+                    found = b
+                else:
+                    found = a
+            return k, found
+        return None
+
+    def run(self, max_iterations: int):
+        """Insert waits (at most ``max_iterations`` tries); returns the residual contact runs."""
+        residual = []
+        t_from = -math.inf
+        for _ in range(max_iterations):
+            c = self.first_contact([self.timeline(0), self.timeline(1)], t_from)
+            if c is None:
+                return residual
+            t_c, t_c2 = c
+            ends = [float(shifted_times(self.t0[r], self.waits[r])[-1]) for r in (0, 1)]
+            best = None
+            for r in (0, 1):
+                got = self.try_robot(r, t_c, t_c2)
+                if got is None:
+                    continue
+                k, w = got
+                e = list(ends)
+                e[r] += w
+                key = (max(e) - max(ends), w)
+                if best is None or key < best[0]:
+                    best = (key, r, k, w)
+            if best is None:  # no wait resolves it
+                residual.append(c)
+                t_from = t_c2 + 1e-9
+                continue
+            _, r, k, w = best
+            if any(kk == k for kk, _ in self.waits[r]):
+                self.waits[r] = [(kk, ww + w) if kk == k else (kk, ww) for kk, ww in self.waits[r]]
+            else:
+                self.waits[r].append((k, w))
+            t_from = t_c2 + w
+        # out of tries: what is left, for the record
+        lines = [self.timeline(0), self.timeline(1)]
+        while (c := self.first_contact(lines, t_from)) is not None:
+            residual.append(c)
+            t_from = c[1] + 1e-9
+        return residual
+
+
+def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wait: Sequence[np.ndarray],
+                   contact: Contact, step: float, *, acceleration_limits: Sequence | None = None,
+                   wait_step_s: float = WAIT_STEP_S, max_iterations: int = MAX_ITERATIONS) -> Schedule:
+    """Delay one of two robots at a time, where its spray is off, until they never touch.
+
+    Parameters
+    ----------
+    time_s : two ``(n_r,)`` float arrays, seconds, increasing: each robot's state times
+    q : two ``(n_r, dof_r)`` float arrays, the joint vector of every state
+    may_wait : two ``(n_r,)`` bool arrays: the robot may stop at this state (its spray is off)
+    contact : ``contact(Qa (m, dof_0), Qb (m, dof_1)) -> (m,) bool``: the two robots touch (come
+        within the collision margin) with robot 0 at ``Qa[i]`` and robot 1 at ``Qb[i]``
+    step : largest joint step between samples of a robot's motion (rad or m)
+    acceleration_limits : two ``(dof_r,)`` arrays (``min_wait_s``); None: no lower bound but
+        ``wait_step_s``
+    wait_step_s : shortest wait tried, seconds (the waits found are within half of it of the
+        shortest on the doubling-and-bisection search)
+    max_iterations : most waits inserted (the rest is residual)
+
+    Returns
+    -------
+    ``Schedule`` (module doc).  With fewer than two robots with states there is nothing to do.
+    """
+    if len(time_s) != 2 or any(len(t) == 0 for t in time_s):
+        return Schedule(tuple(np.array(t, float) for t in time_s), (), ())
+    mins = [np.zeros(len(t)) if acceleration_limits is None else min_wait_s(t, x, a)
+            for t, x, a in zip(time_s, q, acceleration_limits or [None, None])]
+    s = _Scheduler(time_s, q, may_wait, contact, step, mins, wait_step_s)
+    residual = s.run(max_iterations)
+    waits = []
+    for r in (0, 1):
+        t_r = shifted_times(s.t0[r], s.waits[r])
+        waits += [Wait(r, k, float(t_r[k]), float(w)) for k, w in s.waits[r]]
+    return Schedule(tuple(shifted_times(s.t0[r], s.waits[r]) for r in (0, 1)), tuple(waits),
+                    tuple((float(a), float(b)) for a, b in residual))
