@@ -98,6 +98,10 @@ class RobotConfig(ConfigTable):
     collision_step: float = field(default=0.05, metadata={
         "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
                                        "for the rail)"})
+    schedule_robots: bool = field(default=True, metadata={
+        "doc": "schedule the two robots' timelines apart: where they would come within collision_margin_m of "
+               "each other, one of them waits with its spray off (sim.schedule) before the collision report; "
+               "needs check_collisions"})
     split_cells: bool = field(default=True, metadata={
         "doc": "a cell that neither robot reaches whole may be split between the two, where the other robot "
                "reaches spraying waypoints the first does not"})

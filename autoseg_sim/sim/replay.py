@@ -45,8 +45,18 @@
    reached trajectory shows the bell where it really is there, spray off).
    The robots run in parallel, each from t = 0: the cycle time is the longest
    robot time.
-5. **Collisions** of all robots at once, on their common timeline, sampled at
-   every waypoint and every ``collision_step`` of joint motion in between.
+5. **Schedule** (``schedule.schedule_apart``, with ``schedule_robots``): where the
+   two robots would come within ``collision_margin_m`` of each other on the common
+   timeline, one of them waits, with its spray off, at a state before the motion
+   that leads into the conflict (the one whose wait lengthens the cycle least),
+   until no robot-robot contact is left or the tries run out (``schedule_residual``).
+   A wait is a repeated state in the robot's track and a spray-off copy of the
+   waiting pose in ``reached`` (planned index -1), so the robot's times, the cycle
+   time and the recording include it while the sprayed segments, and so the film,
+   stay the same.  Reported: ``schedule_waits``, ``schedule_wait_s``.
+6. **Collisions** of all robots at once, on their (scheduled) common timeline, sampled at
+   every waypoint and every ``collision_step`` of joint motion in between
+   (``schedule.sample_times``).
 
 The result's ``reached`` trajectory is what the deposition integrates: the
 reached tool poses (FK), the scaled segment durations, spray off at every
@@ -55,7 +65,8 @@ waypoint that is unreachable or not executed.  It keeps the planned order
 sum of the robots' times, not the cycle time; the film only depends on the
 poses and the durations of the spraying segments.  Where a split cell hands
 over from one robot to the other, a spray-off copy of the first pose of the
-new robot is inserted so that no segment sprays between two robots.
+new robot is inserted so that no segment sprays between two robots; where a robot
+waits (step 5), a spray-off copy of its pose ends the wait.
 
 Nothing is dropped silently: every planned waypoint appears in ``reached``
 (executed or not), and the ``report`` counts what was not reached, not
@@ -74,8 +85,8 @@ from ..trajectory import Trajectory
 from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
+from .schedule import Schedule, held_timeline, sample_times, schedule_apart
 from .time_scaling import TimeScaling, time_scale, time_scale_passes
-from ..arrayops import sorted_unique
 
 #: Planned duration given to a joint move the robot makes between blocks it skips,
 #: seconds; the time scaling stretches it to what the limits allow.
@@ -122,7 +133,9 @@ class RobotTrack:
 
     Only the waypoints the robot reaches: ``time_s (k,)``, ``q (k, dof)``,
     ``planned_index (k,)`` float (fraction = inserted), ``reached_index (k,)`` index into
-    ``ReplayResult.reached``, ``within_tolerance (k,)`` (all true), ``scaling``.
+    ``ReplayResult.reached``, ``within_tolerance (k,)`` (all true), ``scaling`` (of the
+    reached waypoints, before the schedule).  A scheduled wait is a repeated row (same ``q``
+    and ``planned_index``; ``reached_index`` the spray-off copy that ends the wait).
     """
 
     name: str
@@ -146,7 +159,7 @@ class ReplayResult:
     """What the robots did with a planned trajectory.
 
     ``reached``: the Trajectory to deposit (see module docstring).  Per waypoint of
-    ``reached`` (N,): ``planned_index`` (float; -1 for hand-over copies), ``robot``
+    ``reached`` (N,): ``planned_index`` (float; -1 for hand-over and wait copies), ``robot``
     (index into ``robot_names``, -1 = not executed), ``within_tolerance``,
     ``position_error_m`` and ``angle_error_deg`` (NaN where not executed).
     ``tracks``: one ``RobotTrack`` per robot.  ``collision_events``: the first
@@ -615,6 +628,19 @@ class Replayer:
                 pe, ae = r.ik.errors(T, seq[k].T_plan)
                 seq[k].sol = IKSolution(q_full[k], T, pe, ae, False)
 
+        # ---- 5a. schedule the robots apart: waits with the spray off where they would touch
+        sched = self._schedule(states, scalings) if cfg.check_collisions and cfg.schedule_robots else None
+        wait_after: list[dict[int, float]] = [dict() for _ in robots]  # per robot: state in seq -> wait, s
+        if sched is not None:
+            for r, seq in enumerate(states):
+                reached_seq = np.flatnonzero([s_.sol.reached for s_ in seq])
+                shift = np.zeros(len(seq))
+                for w in sched.waits_of(r):
+                    i = int(reached_seq[w.index])
+                    wait_after[r][i] = wait_after[r].get(i, 0.0) + w.duration_s
+                    shift[i + 1:] += w.duration_s
+                timelines[r] = (timelines[r][0] + shift, timelines[r][1])
+
         # ---- assemble the reached trajectory in planned order
         items = []  # (pidx, robot, k in robot seq)
         for r, seq in zip(robots, states):
@@ -632,6 +658,7 @@ class Replayer:
                 out[k].append(v)
 
         reached_index = [np.full(len(seq), -1, np.int64) for seq in states]
+        wait_index = [dict() for _ in states]  # per robot: state in seq -> index of its wait copy
         t = float(traj.time_s[0])
         prev = None
         breaks = 0
@@ -650,7 +677,8 @@ class Replayer:
             if prev is not None:
                 p_ri, p_k, p_spray, p_tpl = prev
                 if ri >= 0 and ri == p_ri:
-                    dt = max(float(timelines[ri][0][k] - timelines[ri][0][p_k]), 1e-6)
+                    dt = max(float(timelines[ri][0][k] - timelines[ri][0][p_k] - wait_after[ri].get(p_k, 0.0)),
+                             1e-6)
                 else:
                     dt = max(tpl - p_tpl, 1e-6)
                 if spray and p_spray and (ri != p_ri or cut):
@@ -664,6 +692,12 @@ class Replayer:
             emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)
             if ri >= 0:
                 reached_index[ri][k] = len(out["t"]) - 1
+                w = wait_after[ri].get(k)
+                if w is not None:  # the robot waits here (spray off), then goes on
+                    t += w
+                    emit(t, T, False, cell, pas, -1.0, ri, ok, pe, ae, flow)
+                    wait_index[ri][k] = len(out["t"]) - 1
+                    spray = False
             prev = (ri, k, spray, tpl)
         reached = Trajectory(np.array(out["t"]), np.array(out["T"]), np.array(out["spray"]),
                              np.array(out["cell"]), np.array(out["pass"]), np.array(out["flow"]))
@@ -673,9 +707,20 @@ class Replayer:
         for r, seq, sc, ridx in zip(robots, states, scalings, reached_index):
             ok = np.array([s.sol.reached for s in seq], bool)
             q = np.array([s.sol.q for s in seq]).reshape(-1, r.model.dof)[ok]
-            tracks.append(RobotTrack(r.name, r.model.joint_names, sc.time_s, q,
-                                     np.array([s.pidx for s in seq], float)[ok], ridx[ok],
-                                     np.ones(int(ok.sum()), bool), sc,
+            pidx = np.array([s.pidx for s in seq], float)[ok]
+            ridx = ridx[ok]
+            time_s = sc.time_s
+            if sched is not None and sched.waits_of(r.index):
+                # each wait is a repeated state: the robot stands still from its start to its end
+                waits = [(w.index, w.duration_s) for w in sched.waits_of(r.index)]
+                time_s, q, src = held_timeline(sc.time_s, q, waits)
+                seq_of = np.flatnonzero(ok)
+                dup = np.r_[False, src[1:] == src[:-1]]
+                ridx = ridx[src].copy()
+                ridx[dup] = [wait_index[r.index][int(seq_of[k])] for k in src[dup]]
+                pidx = pidx[src]
+            tracks.append(RobotTrack(r.name, r.model.joint_names, time_s, q, pidx, ridx,
+                                     np.ones(len(time_s), bool), sc,
                                      np.array(r.model.velocity), np.array(r.model.acceleration)))
 
         # ---- 5. collisions on the common timeline
@@ -690,6 +735,7 @@ class Replayer:
                               cell_scores, unassigned, inserted, interp_max, events, coll)
         report.update(speed_report(traj, reached, result_arrays["planned_index"], pass_records,
                                    cfg.max_reported))
+        report.update(self._schedule_report(sched, tracks))
         report["untracked_segments"] = int(untracked)
         report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(breaks)
@@ -756,24 +802,56 @@ class Replayer:
                 stack.append((s0, mid, depth + 1))
         return out, inserted, untracked, emax
 
+    # ------------------------------------------------------------ schedule
+    def _robot_contact(self, Qa: np.ndarray, Qb: np.ndarray) -> np.ndarray:
+        """(m,) the two robots touch (a robot-robot contact within the margin) at ``Qa[i]``, ``Qb[i]``."""
+        ra, rb = self.booth.robots
+        out = np.zeros(len(Qa), bool)
+        for i in range(len(Qa)):
+            ra.ik.set_q(Qa[i])
+            rb.ik.set_q(Qb[i])
+            out[i] = any(c.kind == "robot" for c in self.booth.checker.contacts())
+        return out
+
+    def _schedule(self, states: list[list[_State]], scalings: list[TimeScaling]) -> Schedule | None:
+        """``schedule.schedule_apart`` on the robots' reached states (at their scaled times): a robot
+        may wait at a state whose spray is off."""
+        robots = self.booth.robots
+        if len(robots) != 2:
+            return None
+        time_s, q, may = [], [], []
+        for r, seq, sc in zip(robots, states, scalings):
+            ok = [s_ for s_ in seq if s_.sol.reached]
+            time_s.append(np.asarray(sc.time_s, float))
+            q.append(np.array([s_.sol.q for s_ in ok], float).reshape(-1, r.model.dof))
+            may.append(np.array([not s_.spray for s_ in ok], bool))
+        if any(len(t) == 0 for t in time_s):
+            return None
+        sched = schedule_apart(time_s, q, may, self._robot_contact, self.config.collision_step,
+                               acceleration_limits=[r.model.acceleration for r in robots])
+        self.booth.park_all()
+        return sched
+
+    def _schedule_report(self, sched: Schedule | None, tracks: list[RobotTrack]) -> dict:
+        names = [r.name for r in self.booth.robots]
+        waits = [] if sched is None else list(sched.waits)
+        where = []
+        for w in sorted(waits, key=lambda w: -w.duration_s)[: self.config.max_reported]:
+            tr = tracks[w.robot]
+            where.append({"robot": names[w.robot], "start_s": w.start_s, "duration_s": w.duration_s,
+                          "planned_waypoint": float(tr.planned_index[min(int(np.searchsorted(tr.time_s, w.start_s)),
+                                                                         len(tr.time_s) - 1)])})
+        return {"schedule_waits": len(waits), "schedule_wait_s": float(sum(w.duration_s for w in waits)),
+                "schedule_residual": [] if sched is None else [list(c) for c in sched.residual],
+                "schedule_waits_where": where}
+
     # ------------------------------------------------------------ collisions
     def _collisions(self, tracks: list[RobotTrack]):
         cfg = self.config
         robots = self.booth.robots
-        times = []
-        for tr in tracks:
-            if len(tr.time_s) == 0:
-                continue
-            times.append(tr.time_s)
-            if len(tr.time_s) > 1:
-                steps = np.max(np.abs(np.diff(tr.q, axis=0)), axis=1)
-                nsub = np.ceil(steps / cfg.collision_step).astype(int)
-                for k in np.flatnonzero(nsub > 1):
-                    f = np.arange(1, nsub[k]) / nsub[k]
-                    times.append(tr.time_s[k] + f * (tr.time_s[k + 1] - tr.time_s[k]))
-        if not times:
+        ts = sample_times([(tr.time_s, tr.q) for tr in tracks], cfg.collision_step)
+        if len(ts) == 0:
             return [], {"samples": 0, "colliding": 0, "pairs": {}, "kinds": {}}
-        ts = sorted_unique(np.concatenate(times))
         Q = []
         for tr in tracks:
             if len(tr.time_s) == 0:
@@ -879,6 +957,7 @@ class Replayer:
                 "added_s": s_s - p_s,
                 "joint_moves_s": float(sc.dt_s[gap].sum()),
                 "rail_travel_m": float(np.abs(np.diff(rail)).sum()) if len(rail) > 1 else 0.0,
+                "wait_s": float(tr.duration_s - (sc.time_s[-1] - sc.time_s[0])) if len(sc.time_s) else 0.0,
             }
         added_s = scaled_s - planned_s
         cycle = max((tr.duration_s for tr in tracks), default=0.0)

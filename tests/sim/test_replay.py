@@ -6,6 +6,8 @@ tests of this module.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import trimesh
@@ -420,3 +422,86 @@ def test_joint_jumps_are_counted(free):
                       np.ones(3, bool))
     rep = free.run(traj).report
     assert rep["unreachable"] == 0 and rep["joint_jumps"] >= 1
+
+
+def _crossing_cells(y: float) -> Trajectory:
+    """Cell 0 for the left robot (+y rail, spray axis -y) and cell 1 for the right one (-y rail,
+    spray axis +y), both two 0.8 m passes across x at z = 1.1 and 1.25 m, cell 0 in the plane
+    ``y = +y``, cell 1 in ``y = -y``: with ``y < 0`` each bell reaches past the other's plane, the
+    two cells overlap in space and are painted at the same time.  Each cell starts and ends 0.5 m
+    back from its plane, spray off; a two-waypoint link joins them."""
+    def cell(y0, toward, c):
+        back = np.array([0.0, -0.5 * toward, 0.0])
+        pts, spray = [np.array([-0.4, y0, 1.1]) + back], [False]
+        for k, z in enumerate((1.1, 1.25)):
+            xs = np.linspace(-0.4, 0.4, 17)[:: 1 if k == 0 else -1]
+            pts += [np.array([x, y0, z]) for x in xs]
+            spray += [True] * len(xs)
+            if k == 0:
+                pts.append(np.array([0.5, y0, 1.175]))
+                spray.append(False)
+        pts.append(pts[-1] + back)
+        spray.append(False)
+        return np.array(pts), np.array(spray), np.full(len(pts), c), np.tile([0.0, toward, 0.0], (len(pts), 1))
+    a, b = cell(+y, -1.0, 0), cell(-y, +1.0, 1)
+    link = np.linspace(a[0][-1], b[0][0], 4)[1:-1]
+    P = np.r_[a[0], link, b[0]]
+    spray = np.r_[a[1], np.zeros(len(link), bool), b[1]]
+    cell_id = np.r_[a[2], np.full(len(link), -1), b[2]]
+    axes = np.r_[a[3], np.tile([0.0, -1.0, 0.0], (len(link), 1)), b[3]]
+    t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1) / 0.5)]
+    return Trajectory(t, _poses(P, axes), spray, cell_id, np.zeros(len(P), int))
+
+
+def _sprayed_segments(traj: Trajectory):
+    """What the film is made of: each sprayed segment's end poses, duration and flow, in order."""
+    i = np.flatnonzero(traj.segment_spray)
+    return traj.world_from_tool[i], traj.world_from_tool[i + 1], np.diff(traj.time_s)[i], traj.flow_scale[i]
+
+
+def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart():
+    traj = _crossing_cells(-0.1)
+    base = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4)
+    with Replayer(None, dataclasses.replace(base, schedule_robots=False)) as rp:
+        plain = rp.run(traj)
+    with Replayer(None, base) as rp:
+        res = rp.run(traj)
+        # checked again on a 10 ms grid of the common timeline, every robot-robot contact
+        left, right = res.tracks
+        T = np.arange(0.0, max(left.duration_s, right.duration_s) + 0.5, 0.01)
+        touching = 0
+        for t in T:
+            for r, tr in zip(rp.booth.robots, res.tracks):
+                r.ik.set_q([np.interp(t, tr.time_s, tr.q[:, j]) for j in range(tr.q.shape[1])])
+            touching += any(c.kind == "robot" for c in rp.booth.checker.contacts())
+    rep, before = res.report, plain.report
+    assert before["assignment"] == rep["assignment"] == {"0": "left", "1": "right"}
+    assert before["unreachable"] == rep["unreachable"] == 0
+    assert before["collisions_robot"] > 0 and before["schedule_waits"] == 0   # they do cross
+    assert rep["collisions_robot"] == 0 and rep["collisions"] == 0 and touching == 0
+    assert rep["schedule_waits"] >= 1 and rep["schedule_residual"] == []
+    # the waits: a robot standing still, with the spray off, as long as reported
+    waits = [k for k, p in enumerate(res.planned_index) if p < 0]
+    assert len(waits) == rep["schedule_waits"]
+    for k in waits:
+        assert not res.reached.spray_on[k] and res.robot[k] >= 0
+        np.testing.assert_array_equal(res.reached.world_from_tool[k], res.reached.world_from_tool[k - 1])
+    assert sum(res.reached.time_s[k] - res.reached.time_s[k - 1] for k in waits) == \
+        pytest.approx(rep["schedule_wait_s"])
+    # the film is made of the same sprayed segments: same poses, durations and flows
+    for x, y in zip(_sprayed_segments(res.reached), _sprayed_segments(plain.reached)):
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-12)
+    # the cycle time includes the waits: the waiting robot ends that much later
+    assert rep["cycle_time_s"] == pytest.approx(max(left.duration_s, right.duration_s))
+    waited = {w["robot"] for w in rep["schedule_waits_where"]}
+    for name in waited:
+        assert rep["per_robot"][name]["duration_s"] == pytest.approx(
+            before["per_robot"][name]["duration_s"] + rep["per_robot"][name]["wait_s"])
+    assert rep["cycle_time_s"] <= before["cycle_time_s"] + rep["schedule_wait_s"] + 1e-9
+    # the joint tracks hold still while waiting: every wait is a repeated state
+    held = []
+    for tr in res.tracks:
+        same = np.flatnonzero(np.all(np.diff(tr.q, axis=0) == 0, axis=1))
+        held += tr.reached_index[same + 1].tolist()
+        assert np.all(np.diff(tr.time_s) > 0)
+    assert sorted(held) == waits
