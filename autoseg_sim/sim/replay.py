@@ -281,6 +281,132 @@ def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
     return np.linalg.norm(P - (a + t[:, None] * d), axis=1)
 
 
+@dataclass
+class _RobotTiming:
+    """One robot's time scaling (``Replayer._time_scale_robot``): the scaling of its reached states,
+    its gap segments (joint moves between blocks it skips), ``timeline`` (time and q of every
+    state, reached or passed), the records of its passes run slower and its joint jumps."""
+
+    scaling: TimeScaling
+    gap: np.ndarray
+    timeline: tuple[np.ndarray, np.ndarray]
+    pass_records: list[dict]
+    joint_jumps: int
+
+
+def scheduled_timelines(states: list[list[_State]], timelines: list[tuple[np.ndarray, np.ndarray]],
+                        sched: Schedule | None):
+    """Each robot's timeline of all its states with the schedule's waits, and the waits by state.
+
+    ``states``, ``timelines``: per robot, the states in order and ``(time (n,), q (n, dof))`` of
+    every state; a wait of ``sched`` is at a reached state (its index among the reached ones) and
+    delays every later state.  Returns ``(timelines, wait_after)``, ``wait_after[r]``: state index
+    in ``states[r]`` -> wait there, seconds.
+    """
+    wait_after: list[dict[int, float]] = [dict() for _ in states]
+    if sched is None:
+        return list(timelines), wait_after
+    out = []
+    for r, (seq, (t, q)) in enumerate(zip(states, timelines)):
+        reached_seq = np.flatnonzero([s_.sol.reached for s_ in seq])
+        shift = np.zeros(len(seq))
+        for w in sched.waits_of(r):
+            i = int(reached_seq[w.index])
+            wait_after[r][i] = wait_after[r].get(i, 0.0) + w.duration_s
+            shift[i + 1:] += w.duration_s
+        out.append((t + shift, q))
+    return out, wait_after
+
+
+@dataclass(frozen=True)
+class AssembledReached:
+    """What ``assemble_reached`` returns: the ``reached`` Trajectory, its per-waypoint ``arrays``
+    (``planned_index``, ``robot``, ``within_tolerance``, ``position_error_m``, ``angle_error_deg``),
+    per robot ``reached_index`` (index in ``reached`` of each state, -1 none) and ``wait_index``
+    (state -> its wait copy), and the number of spray ``breaks`` inserted."""
+
+    reached: Trajectory
+    arrays: dict
+    reached_index: list[np.ndarray]
+    wait_index: list[dict[int, int]]
+    breaks: int
+
+
+def assemble_reached(traj: Trajectory, states: list[list[_State]], timelines: list[tuple[np.ndarray, np.ndarray]],
+                     wait_after: list[dict[int, float]]) -> AssembledReached:
+    """The reached trajectory in planned order (module doc): each robot's states at the spacing of
+    its own timeline, robot after robot at the planned spacing, a spray-off copy where the spray
+    would run across a hand-over or an untracked segment, a spray-off copy of the pose where a robot
+    waits (``wait_after``), and every planned waypoint no robot executes at its planned pose, spray off.
+
+    Pure (no PyBullet): ``states[r]`` are robot ``r``'s states in order, ``timelines[r]`` the times
+    (and joint vectors) of every one of them, ``wait_after[r]`` state index -> wait after it, s.
+    """
+    n = len(traj)
+    items = []  # (pidx, robot, k in robot seq)
+    for ri, seq in enumerate(states):
+        items += [(s.pidx, ri, k) for k, s in enumerate(seq)]
+    executed = np.zeros(n, bool)
+    for pidx, _, _ in items:
+        if float(pidx).is_integer():
+            executed[int(pidx)] = True
+    items += [(float(i), -1, -1) for i in np.flatnonzero(~executed)]
+    items.sort(key=lambda it: it[0])
+    out = {k: [] for k in ("t", "T", "spray", "cell", "pass", "pidx", "robot", "ok", "pe", "ae", "flow")}
+
+    def emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow):
+        for k, v in zip(out, (t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)):
+            out[k].append(v)
+
+    reached_index = [np.full(len(seq), -1, np.int64) for seq in states]
+    wait_index: list[dict[int, int]] = [dict() for _ in states]
+    t = float(traj.time_s[0])
+    prev = None
+    breaks = 0
+    for pidx, ri, k in items:
+        if ri >= 0:
+            s = states[ri][k]
+            T, spray, ok = s.sol.world_from_tool, s.spray and s.sol.reached, s.sol.reached
+            cell, pas, pe, ae, tpl = s.cell, s.pass_id, s.sol.position_error_m, s.sol.angle_error_deg, s.t_plan
+            cut = s.untracked_before
+            flow = s.flow * float(traj.flow_scale[min(int(math.floor(s.pidx)), n - 1)])
+        else:
+            i = int(pidx)
+            T, spray, cell, pas = traj.world_from_tool[i], False, int(traj.cell_id[i]), int(traj.pass_id[i])
+            ok, pe, ae, tpl, cut = False, math.nan, math.nan, float(traj.time_s[i]), False
+            flow = float(traj.flow_scale[i])
+        if prev is not None:
+            p_ri, p_k, p_spray, p_tpl = prev
+            if ri >= 0 and ri == p_ri:
+                dt = max(float(timelines[ri][0][k] - timelines[ri][0][p_k] - wait_after[ri].get(p_k, 0.0)), 1e-6)
+            else:
+                dt = max(tpl - p_tpl, 1e-6)
+            if spray and p_spray and (ri != p_ri or cut):
+                # hand-over between robots, or a segment the robot does not track: no spray on it
+                d_break = min(1e-4, 0.5 * dt)
+                t += dt - d_break
+                emit(t, T, False, cell, pas, -1.0, -1, False, math.nan, math.nan, flow)
+                breaks += 1
+                dt = d_break
+            t += dt
+        emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)
+        if ri >= 0:
+            reached_index[ri][k] = len(out["t"]) - 1
+            w = wait_after[ri].get(k)
+            if w is not None:  # the robot waits here (spray off), then goes on
+                t += w
+                emit(t, T, False, cell, pas, -1.0, ri, ok, pe, ae, flow)
+                wait_index[ri][k] = len(out["t"]) - 1
+                spray = False
+        prev = (ri, k, spray, tpl)
+    reached = Trajectory(np.array(out["t"]), np.array(out["T"]), np.array(out["spray"]),
+                         np.array(out["cell"]), np.array(out["pass"]), np.array(out["flow"]))
+    arrays = dict(planned_index=np.array(out["pidx"], float), robot=np.array(out["robot"], np.int64),
+                  within_tolerance=np.array(out["ok"], bool),
+                  position_error_m=np.array(out["pe"], float), angle_error_deg=np.array(out["ae"], float))
+    return AssembledReached(reached, arrays, reached_index, wait_index, breaks)
+
+
 class Replayer:
     """Replays trajectories in one booth (expensive set-up: reuse it for several runs).
 
@@ -554,183 +680,28 @@ class Replayer:
 
         # ---- 4. time scaling per robot, on the waypoints it reaches; the ones it does
         # not reach are passed through on the way (joint interpolation, spray off)
-        scalings: list[TimeScaling] = []
-        pass_records: list[dict] = []  # the passes run slower than planned, with their flow
-        joint_jumps = 0  # sprayed segments on which a revolute joint steps by more than JUMP_RAD
-        gap_masks = []
-        timelines = []  # per robot: (time of every state, q of every state)
-        for r, seq in zip(robots, states):
-            ok = np.array([s.sol.reached for s in seq], bool)
-            tpl = np.array([s.t_plan for s in seq], float)
-            q_all = np.array([s.sol.q for s in seq], float).reshape(-1, r.model.dof)
-            if ok.sum() == 0:
-                scalings.append(TimeScaling(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, bool)))
-                gap_masks.append(np.zeros(0, bool))
-                timelines.append((tpl - (tpl[0] if len(tpl) else 0.0), q_all))
-                continue
-            q = q_all[ok]
-            pidx = np.array([s.pidx for s in seq])[ok]
-            tk = tpl[ok]
-            # a gap: the robot skips planned waypoints done by the other robot
-            gap = np.diff(pidx) > 1.0 + 1e-9
-            skipped_by_me = np.diff(np.flatnonzero(ok)) > 1 if len(pidx) > 1 else np.zeros(0, bool)
-            gap &= ~skipped_by_me  # over its own unreachable waypoints it keeps the planned pace
-            dt = np.where(gap, JOINT_MOVE_DT_S, np.maximum(np.diff(tk), 1e-9))
-            seq_ok = [s for s, o in zip(seq, ok) if o]
-            pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
-                (np.full(len(seq_ok) - 1, -1, np.int64), [], np.zeros(0))
-            sprayed_seg = np.array([a.spray and b.spray and b.pidx - a.pidx <= 1.0 + 1e-9
-                                    for a, b in zip(seq_ok[:-1], seq_ok[1:])], bool)
-            steps = np.abs(np.diff(q[:, ~np.asarray(r.model.prismatic, bool)], axis=0)).max(axis=1) \
-                if len(q) > 1 else np.zeros(0)
-            joint_jumps += int(np.sum(sprayed_seg & (steps > JUMP_RAD))) if len(steps) else 0
-            lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
-            hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
-            if cfg.hold_pass_speed:
-                sc = time_scale_passes(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
-                                       pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt,
-                                       max_factor=max(1.0, 1.0 / lo))
-            else:
-                sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
-                                rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
-            sc = TimeScaling(sc.time_s - sc.time_s[0], sc.dt_s, sc.planned_dt_s, sc.slowed, sc.pass_factor)
-            # the flow of each held pass: 1 / k within the bell's range
-            flow = np.ones(len(keys))
-            held_pass = np.ones(len(keys), bool)
-            if len(keys):
-                flow = np.where(sc.pass_factor > 1.0 + 1e-9, np.clip(1.0 / sc.pass_factor, lo, hi), 1.0)
-                m = pass_of_seg >= 0  # held: every segment at exactly k times its planned time
-                exact = np.abs(sc.dt_s[m] - sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]) \
-                    <= 1e-9 * sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]
-                np.logical_and.at(held_pass, pass_of_seg[m], exact)
-            flow_of = {key: float(f) for key, f in zip(keys, flow)}
-            for s_ in seq:  # every state of a scaled pass paints at its pass's flow
-                s_.flow = flow_of.get((s_.cell, s_.pass_id), 1.0)
-            pass_records += [{"robot": r.name, "cell": int(c), "pass": int(pp), "speed_factor": float(kf),
-                              "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
-                              "held": bool(hp and abs(kf * f - 1.0) <= 1e-6),
-                              "sprayed_length_m": float(length)}
-                             for (c, pp), kf, f, length, hp in zip(keys, sc.pass_factor, flow, lengths, held_pass)
-                             if kf > 1.0 + 1e-9]
-            scalings.append(sc)
-            gap_masks.append(gap)
-            # all states: reached ones at their scaled time, the others in between by planned time
-            t_all = np.interp(tpl, tk, sc.time_s)
-            before, after = tpl < tk[0], tpl > tk[-1]
-            t_all[before] = sc.time_s[0] - (tk[0] - tpl[before])
-            t_all[after] = sc.time_s[-1] + (tpl[after] - tk[-1])
-            q_full = q_all.copy()
-            for j in range(r.model.dof):
-                q_full[~ok, j] = np.interp(tpl[~ok], tk, q[:, j])
-            timelines.append((t_all, q_full))
-            for k in np.flatnonzero(~ok):  # where the bell really is while passing
-                T = r.ik.fk(q_full[k])
-                pe, ae = r.ik.errors(T, seq[k].T_plan)
-                seq[k].sol = IKSolution(q_full[k], T, pe, ae, False)
+        timings = [self._time_scale_robot(r, seq, seg_spray) for r, seq in zip(robots, states)]
+        scalings = [tm.scaling for tm in timings]
+        gap_masks = [tm.gap for tm in timings]
+        timelines = [tm.timeline for tm in timings]  # per robot: (time of every state, q of every state)
+        pass_records = [rec for tm in timings for rec in tm.pass_records]  # passes run slower, with their flow
+        joint_jumps = sum(tm.joint_jumps for tm in timings)  # sprayed segments with a joint step > JUMP_RAD
 
-        # ---- 5a. schedule the robots apart: waits with the spray off where they would touch
+        # ---- 5. schedule the robots apart: waits with the spray off where they would touch
         sched = self._schedule(states, scalings) if cfg.check_collisions and cfg.schedule_robots else None
-        wait_after: list[dict[int, float]] = [dict() for _ in robots]  # per robot: state in seq -> wait, s
-        if sched is not None:
-            for r, seq in enumerate(states):
-                reached_seq = np.flatnonzero([s_.sol.reached for s_ in seq])
-                shift = np.zeros(len(seq))
-                for w in sched.waits_of(r):
-                    i = int(reached_seq[w.index])
-                    wait_after[r][i] = wait_after[r].get(i, 0.0) + w.duration_s
-                    shift[i + 1:] += w.duration_s
-                timelines[r] = (timelines[r][0] + shift, timelines[r][1])
+        timelines, wait_after = scheduled_timelines(states, timelines, sched)
 
-        # ---- assemble the reached trajectory in planned order
-        items = []  # (pidx, robot, k in robot seq)
-        for r, seq in zip(robots, states):
-            items += [(s.pidx, r.index, k) for k, s in enumerate(seq)]
-        executed = np.zeros(n, bool)
-        for pidx, _, _ in items:
-            if float(pidx).is_integer():
-                executed[int(pidx)] = True
-        items += [(float(i), -1, -1) for i in np.flatnonzero(~executed)]
-        items.sort(key=lambda it: it[0])
-        out = {k: [] for k in ("t", "T", "spray", "cell", "pass", "pidx", "robot", "ok", "pe", "ae", "flow")}
+        # ---- the reached trajectory in planned order, and each robot's joint track
+        asm = assemble_reached(traj, states, timelines, wait_after)
+        reached, result_arrays = asm.reached, asm.arrays
+        tracks = [self._track(r, seq, sc, ridx, widx, sched)
+                  for r, seq, sc, ridx, widx in zip(robots, states, scalings, asm.reached_index, asm.wait_index)]
 
-        def emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow):
-            for k, v in zip(out, (t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)):
-                out[k].append(v)
-
-        reached_index = [np.full(len(seq), -1, np.int64) for seq in states]
-        wait_index = [dict() for _ in states]  # per robot: state in seq -> index of its wait copy
-        t = float(traj.time_s[0])
-        prev = None
-        breaks = 0
-        for pidx, ri, k in items:
-            if ri >= 0:
-                s = states[ri][k]
-                T, spray, ok = s.sol.world_from_tool, s.spray and s.sol.reached, s.sol.reached
-                cell, pas, pe, ae, tpl = s.cell, s.pass_id, s.sol.position_error_m, s.sol.angle_error_deg, s.t_plan
-                cut = s.untracked_before
-                flow = s.flow * float(traj.flow_scale[min(int(math.floor(s.pidx)), n - 1)])
-            else:
-                i = int(pidx)
-                T, spray, cell, pas = traj.world_from_tool[i], False, int(traj.cell_id[i]), int(traj.pass_id[i])
-                ok, pe, ae, tpl, cut = False, math.nan, math.nan, float(traj.time_s[i]), False
-                flow = float(traj.flow_scale[i])
-            if prev is not None:
-                p_ri, p_k, p_spray, p_tpl = prev
-                if ri >= 0 and ri == p_ri:
-                    dt = max(float(timelines[ri][0][k] - timelines[ri][0][p_k] - wait_after[ri].get(p_k, 0.0)),
-                             1e-6)
-                else:
-                    dt = max(tpl - p_tpl, 1e-6)
-                if spray and p_spray and (ri != p_ri or cut):
-                    # hand-over between robots, or a segment the robot does not track: no spray on it
-                    d_break = min(1e-4, 0.5 * dt)
-                    t += dt - d_break
-                    emit(t, T, False, cell, pas, -1.0, -1, False, math.nan, math.nan, flow)
-                    breaks += 1
-                    dt = d_break
-                t += dt
-            emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)
-            if ri >= 0:
-                reached_index[ri][k] = len(out["t"]) - 1
-                w = wait_after[ri].get(k)
-                if w is not None:  # the robot waits here (spray off), then goes on
-                    t += w
-                    emit(t, T, False, cell, pas, -1.0, ri, ok, pe, ae, flow)
-                    wait_index[ri][k] = len(out["t"]) - 1
-                    spray = False
-            prev = (ri, k, spray, tpl)
-        reached = Trajectory(np.array(out["t"]), np.array(out["T"]), np.array(out["spray"]),
-                             np.array(out["cell"]), np.array(out["pass"]), np.array(out["flow"]))
-
-        # ---- tracks: the joint trajectory of each robot (reached waypoints only)
-        tracks = []
-        for r, seq, sc, ridx in zip(robots, states, scalings, reached_index):
-            ok = np.array([s.sol.reached for s in seq], bool)
-            q = np.array([s.sol.q for s in seq]).reshape(-1, r.model.dof)[ok]
-            pidx = np.array([s.pidx for s in seq], float)[ok]
-            ridx = ridx[ok]
-            time_s = sc.time_s
-            if sched is not None and sched.waits_of(r.index):
-                # each wait is a repeated state: the robot stands still from its start to its end
-                waits = [(w.index, w.duration_s) for w in sched.waits_of(r.index)]
-                time_s, q, src = held_timeline(sc.time_s, q, waits)
-                seq_of = np.flatnonzero(ok)
-                dup = np.r_[False, src[1:] == src[:-1]]
-                ridx = ridx[src].copy()
-                ridx[dup] = [wait_index[r.index][int(seq_of[k])] for k in src[dup]]
-                pidx = pidx[src]
-            tracks.append(RobotTrack(r.name, r.model.joint_names, time_s, q, pidx, ridx,
-                                     np.ones(len(time_s), bool), sc,
-                                     np.array(r.model.velocity), np.array(r.model.acceleration)))
-
-        # ---- 5. collisions on the common timeline
+        # ---- 6. collisions on the common timeline
         events, coll = self._collisions(tracks) if cfg.check_collisions else ([], {"samples": 0, "colliding": 0,
                                                                                     "pairs": {}, "kinds": {}})
         booth.park_all()
 
-        result_arrays = dict(planned_index=np.array(out["pidx"], float), robot=np.array(out["robot"], np.int64),
-                             within_tolerance=np.array(out["ok"], bool),
-                             position_error_m=np.array(out["pe"], float), angle_error_deg=np.array(out["ae"], float))
         report = self._report(traj, reached, result_arrays, tracks, gap_masks, assignment, split_cells,
                               cell_scores, unassigned, inserted, interp_max, events, coll)
         report.update(speed_report(traj, reached, result_arrays["planned_index"], pass_records,
@@ -738,7 +709,7 @@ class Replayer:
         report.update(self._schedule_report(sched, tracks))
         report["untracked_segments"] = int(untracked)
         report["joint_jumps"] = int(joint_jumps)
-        report["spray_breaks"] = int(breaks)
+        report["spray_breaks"] = int(asm.breaks)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report, **result_arrays)
 
@@ -801,6 +772,98 @@ class Replayer:
                 stack.append((mid, s1, depth + 1))
                 stack.append((s0, mid, depth + 1))
         return out, inserted, untracked, emax
+
+    # ------------------------------------------------------------ time scaling
+    def _time_scale_robot(self, r: SimRobot, seq: list[_State], seg_spray: np.ndarray) -> "_RobotTiming":
+        """Time scaling of one robot over the states it reaches (``time_scaling``; module doc, step 4).
+
+        Sets each state's ``flow`` (the flow of its pass when the pass runs slower) and, for the
+        states it does not reach, the pose the bell really has while passing them.
+        """
+        cfg = self.config
+        ok = np.array([s.sol.reached for s in seq], bool)
+        tpl = np.array([s.t_plan for s in seq], float)
+        q_all = np.array([s.sol.q for s in seq], float).reshape(-1, r.model.dof)
+        if ok.sum() == 0:
+            return _RobotTiming(TimeScaling(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, bool)),
+                                np.zeros(0, bool), (tpl - (tpl[0] if len(tpl) else 0.0), q_all), [], 0)
+        q = q_all[ok]
+        pidx = np.array([s.pidx for s in seq])[ok]
+        tk = tpl[ok]
+        # a gap: the robot skips planned waypoints done by the other robot
+        gap = np.diff(pidx) > 1.0 + 1e-9
+        skipped_by_me = np.diff(np.flatnonzero(ok)) > 1 if len(pidx) > 1 else np.zeros(0, bool)
+        gap &= ~skipped_by_me  # over its own unreachable waypoints it keeps the planned pace
+        dt = np.where(gap, JOINT_MOVE_DT_S, np.maximum(np.diff(tk), 1e-9))
+        seq_ok = [s for s, o in zip(seq, ok) if o]
+        pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
+            (np.full(len(seq_ok) - 1, -1, np.int64), [], np.zeros(0))
+        sprayed_seg = np.array([a.spray and b.spray and b.pidx - a.pidx <= 1.0 + 1e-9
+                                for a, b in zip(seq_ok[:-1], seq_ok[1:])], bool)
+        steps = np.abs(np.diff(q[:, ~np.asarray(r.model.prismatic, bool)], axis=0)).max(axis=1) \
+            if len(q) > 1 else np.zeros(0)
+        joint_jumps = int(np.sum(sprayed_seg & (steps > JUMP_RAD))) if len(steps) else 0
+        lo = cfg.bell_flow_min_cm3_min / self.nominal_flow_cm3_min
+        hi = cfg.bell_flow_max_cm3_min / self.nominal_flow_cm3_min
+        if cfg.hold_pass_speed:
+            sc = time_scale_passes(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
+                                   pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt,
+                                   max_factor=max(1.0, 1.0 / lo))
+        else:
+            sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
+                            rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)
+        sc = TimeScaling(sc.time_s - sc.time_s[0], sc.dt_s, sc.planned_dt_s, sc.slowed, sc.pass_factor)
+        # the flow of each held pass: 1 / k within the bell's range
+        flow = np.ones(len(keys))
+        held_pass = np.ones(len(keys), bool)
+        if len(keys):
+            flow = np.where(sc.pass_factor > 1.0 + 1e-9, np.clip(1.0 / sc.pass_factor, lo, hi), 1.0)
+            m = pass_of_seg >= 0  # held: every segment at exactly k times its planned time
+            exact = np.abs(sc.dt_s[m] - sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]) \
+                <= 1e-9 * sc.planned_dt_s[m] * sc.pass_factor[pass_of_seg[m]]
+            np.logical_and.at(held_pass, pass_of_seg[m], exact)
+        flow_of = {key: float(f) for key, f in zip(keys, flow)}
+        for s_ in seq:  # every state of a scaled pass paints at its pass's flow
+            s_.flow = flow_of.get((s_.cell, s_.pass_id), 1.0)
+        records = [{"robot": r.name, "cell": int(c), "pass": int(pp), "speed_factor": float(kf),
+                    "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
+                    "held": bool(hp and abs(kf * f - 1.0) <= 1e-6),
+                    "sprayed_length_m": float(length)}
+                   for (c, pp), kf, f, length, hp in zip(keys, sc.pass_factor, flow, lengths, held_pass)
+                   if kf > 1.0 + 1e-9]
+        # all states: reached ones at their scaled time, the others in between by planned time
+        t_all = np.interp(tpl, tk, sc.time_s)
+        before, after = tpl < tk[0], tpl > tk[-1]
+        t_all[before] = sc.time_s[0] - (tk[0] - tpl[before])
+        t_all[after] = sc.time_s[-1] + (tpl[after] - tk[-1])
+        q_full = q_all.copy()
+        for j in range(r.model.dof):
+            q_full[~ok, j] = np.interp(tpl[~ok], tk, q[:, j])
+        for k in np.flatnonzero(~ok):  # where the bell really is while passing
+            T = r.ik.fk(q_full[k])
+            pe, ae = r.ik.errors(T, seq[k].T_plan)
+            seq[k].sol = IKSolution(q_full[k], T, pe, ae, False)
+        return _RobotTiming(sc, gap, (t_all, q_full), records, joint_jumps)
+
+    def _track(self, r: SimRobot, seq: list[_State], sc: TimeScaling, ridx: np.ndarray, widx: dict[int, int],
+               sched: Schedule | None) -> RobotTrack:
+        """The joint track of one robot: its reached states at their (scheduled) times."""
+        ok = np.array([s.sol.reached for s in seq], bool)
+        q = np.array([s.sol.q for s in seq]).reshape(-1, r.model.dof)[ok]
+        pidx = np.array([s.pidx for s in seq], float)[ok]
+        ridx = ridx[ok]
+        time_s = sc.time_s
+        if sched is not None and sched.waits_of(r.index):
+            # each wait is a repeated state: the robot stands still from its start to its end
+            waits = [(w.index, w.duration_s) for w in sched.waits_of(r.index)]
+            time_s, q, src = held_timeline(sc.time_s, q, waits)
+            seq_of = np.flatnonzero(ok)
+            dup = np.r_[False, src[1:] == src[:-1]]
+            ridx = ridx[src].copy()
+            ridx[dup] = [widx[int(seq_of[k])] for k in src[dup]]
+            pidx = pidx[src]
+        return RobotTrack(r.name, r.model.joint_names, time_s, q, pidx, ridx, np.ones(len(time_s), bool), sc,
+                          np.array(r.model.velocity), np.array(r.model.acceleration))
 
     # ------------------------------------------------------------ schedule
     def _robot_contact(self, Qa: np.ndarray, Qb: np.ndarray) -> np.ndarray:

@@ -505,3 +505,47 @@ def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart():
         held += tr.reached_index[same + 1].tolist()
         assert np.all(np.diff(tr.time_s) > 0)
     assert sorted(held) == waits
+
+
+def _states(traj: Trajectory, idx, robot_q: float):
+    """Reached states of planned waypoints ``idx`` (their planned poses, one joint vector each)."""
+    from autoseg_sim.sim.ik import IKSolution
+    from autoseg_sim.sim.replay import _State
+    return [_State(float(i), float(traj.time_s[i]), traj.world_from_tool[i],
+                   IKSolution(np.full(7, robot_q + i), traj.world_from_tool[i], 0.0, 0.0, True),
+                   bool(traj.spray_on[i]), int(traj.cell_id[i]), int(traj.pass_id[i])) for i in idx]
+
+
+def test_assemble_reached_puts_each_robot_on_its_own_timeline_with_its_waits():
+    from autoseg_sim.sim.replay import assemble_reached, scheduled_timelines
+    from autoseg_sim.sim.schedule import Schedule, Wait
+    # six planned waypoints 1 s apart; robot 0 does 0-2, robot 1 does 3-5 and waits 2 s at its
+    # first (spray-off) state; robot 1's own timeline runs twice as fast as the plan
+    T = np.tile(np.eye(4), (6, 1, 1))
+    T[:, 0, 3] = np.arange(6.0)
+    traj = Trajectory(np.arange(6.0), T, [True, True, True, False, True, True], np.zeros(6, int), np.zeros(6, int))
+    states = [_states(traj, [0, 1, 2], 0.0), _states(traj, [3, 4, 5], 10.0)]
+    lines = [(np.array([0.0, 1.0, 2.0]), np.zeros((3, 7))), (np.array([0.0, 0.5, 1.0]), np.zeros((3, 7)))]
+    sched = Schedule((np.array([0.0, 1.0, 2.0]), np.array([0.0, 2.5, 3.0])), (Wait(1, 0, 0.0, 2.0),), ())
+    lines, wait_after = scheduled_timelines(states, lines, sched)
+    np.testing.assert_allclose(lines[1][0], [0.0, 2.5, 3.0])
+    assert wait_after == [{}, {0: 2.0}]
+    asm = assemble_reached(traj, states, lines, wait_after)
+    r = asm.reached
+    # robot 0 at its own spacing, planned spacing to robot 1, its wait, then its own spacing
+    np.testing.assert_allclose(r.time_s, [0.0, 1.0, 2.0, 3.0, 5.0, 5.5, 6.0])
+    assert r.spray_on.tolist() == [True, True, True, False, False, True, True]
+    assert asm.arrays["planned_index"].tolist() == [0, 1, 2, 3, -1, 4, 5]
+    assert asm.arrays["robot"].tolist() == [0, 0, 0, 1, 1, 1, 1]
+    np.testing.assert_array_equal(r.world_from_tool[4], r.world_from_tool[3])  # standing still
+    assert [x.tolist() for x in asm.reached_index] == [[0, 1, 2], [3, 5, 6]]
+    assert asm.wait_index == [{}, {0: 4}] and asm.breaks == 0
+    # without the wait, and with waypoint 3 sprayed: a spray-off break at the hand-over instead
+    traj2 = Trajectory(np.arange(6.0), T, np.ones(6, bool), np.zeros(6, int), np.zeros(6, int))
+    states = [_states(traj2, [0, 1, 2], 0.0), _states(traj2, [3, 4, 5], 10.0)]
+    lines, wait_after = scheduled_timelines(states, [(np.array([0.0, 1.0, 2.0]), np.zeros((3, 7))),
+                                                     (np.array([0.0, 0.5, 1.0]), np.zeros((3, 7)))], None)
+    asm = assemble_reached(traj2, states, lines, wait_after)
+    assert asm.breaks == 1 and asm.arrays["planned_index"].tolist() == [0, 1, 2, -1, 3, 4, 5]
+    np.testing.assert_allclose(asm.reached.time_s, [0.0, 1.0, 2.0, 3.0 - 1e-4, 3.0, 3.5, 4.0])
+    assert not asm.reached.segment_spray[2] and not asm.reached.segment_spray[3]
