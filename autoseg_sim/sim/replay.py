@@ -906,6 +906,7 @@ class Replayer:
                                                                          len(tr.time_s) - 1)])})
         return {"schedule_waits": len(waits), "schedule_wait_s": float(sum(w.duration_s for w in waits)),
                 "schedule_residual": [] if sched is None else [list(c) for c in sched.residual],
+                "schedule_exhausted": bool(sched is not None and sched.exhausted),
                 "schedule_waits_where": where}
 
     # ------------------------------------------------------------ collisions

@@ -23,7 +23,8 @@ removes such contacts by delaying one robot at a time:
    robot's end) least, then the shortest; the contact-free prefix of the timeline
    grows to ``t_c2 + w``, and the next contact is looked for after it.  A conflict
    that no wait resolves is kept as residual, and so is anything left after
-   ``max_iterations`` waits.
+   ``max_iterations`` conflicts or once the search has asked about ``sample_budget``
+   times the samples of the whole timeline.
 
 A wait is a stop: the robot brakes to rest at the held state and starts again.
 With the time scaling's acceleration rule (``time_scaling``: the velocity change
@@ -70,6 +71,12 @@ WAIT_STEP_S = 0.25
 MAX_HOLD_POINTS = 6
 #: Samples handed to the contact callback at once (the check stops at the first chunk that touches).
 CHUNK = 256
+#: The search for waits asks the contact callback about at most this many times the samples of the
+#: whole common timeline (then what is left is residual).  focus with the robots (measured with the
+#: replay's callback): one conflict resolved with 3.0 times (83k samples of contact checks against
+#: 28k on the timeline, 8.7-10.6 s, nearly all PyBullet's ``performCollisionDetection``, about
+#: 65 us a sample here on a shared machine).
+SAMPLE_BUDGET = 20.0
 
 Contact = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -101,6 +108,10 @@ class Schedule:
     time_s: tuple[np.ndarray, ...]
     waits: tuple[Wait, ...]
     residual: tuple[tuple[float, float], ...]
+    #: the search ran out of its sample budget (``schedule_apart``)
+    exhausted: bool = False
+    #: samples the contact callback was asked about
+    samples: int = 0
 
     @property
     def wait_s(self) -> float:
@@ -202,8 +213,12 @@ def min_wait_s(time_s: np.ndarray, q: np.ndarray, acceleration_limits) -> np.nda
     return out
 
 
+class _OutOfBudget(Exception):
+    pass
+
+
 class _Scheduler:
-    def __init__(self, time_s, q, may_wait, contact, step, min_wait, wait_step_s):
+    def __init__(self, time_s, q, may_wait, contact, step, min_wait, wait_step_s, budget):
         self.t0 = [np.asarray(t, float) for t in time_s]
         self.q = [np.asarray(x, float).reshape(len(t), -1) for t, x in zip(self.t0, q)]
         self.may = [np.asarray(m, bool) for m in may_wait]
@@ -211,6 +226,9 @@ class _Scheduler:
         self.step = float(step)
         self.min_wait = min_wait
         self.wait_step = float(wait_step_s)
+        self.samples = 0          # samples asked about so far
+        self.budget = budget      # at most this many while searching (None: no limit)
+        self.exhausted = False
         self.waits: list[list[tuple[int, float]]] = [[], []]
         # hold points: the first state of each stretch where the robot may wait
         self.holds = [np.flatnonzero(m & ~np.r_[False, m[:-1]]) for m in self.may]
@@ -229,6 +247,7 @@ class _Scheduler:
         start = last = None
         for a in range(0, len(ts), CHUNK):
             chunk = ts[a:a + CHUNK]
+            self.samples += len(chunk)
             hit = np.asarray(self.contact(joints_at(*lines[0], chunk), joints_at(*lines[1], chunk)), bool)
             if start is None:
                 if not hit.any():
@@ -243,6 +262,8 @@ class _Scheduler:
         return None if start is None else (start, last)
 
     def free_with(self, r: int, k: int, w: float, t_hold: float, t_end: float) -> bool:
+        if self.budget is not None and self.samples > self.budget:
+            raise _OutOfBudget
         lines = [self.timeline(0), self.timeline(1)]
         lines[r] = self.timeline(r, (k, w))
         return self.first_contact(lines, t_hold, t_end) is None
@@ -272,7 +293,7 @@ class _Scheduler:
             if lo < found:  # narrow down, every candidate checked
                 a, b = lo, found
                 if not self.free_with(r, k, a, t_hold, t_c2 + a):
-                    while b - a > 0.5 * self.wait_step:
+                    while b - a > max(0.5 * self.wait_step, 0.05 * b):
                         m = 0.5 * (a + b)
                         if self.free_with(r, k, m, t_hold, t_c2 + m):
                             b = m
@@ -296,7 +317,11 @@ class _Scheduler:
             ends = [float(shifted_times(self.t0[r], self.waits[r])[-1]) for r in (0, 1)]
             best = None
             for r in (0, 1):
-                got = self.try_robot(r, t_c, t_c2)
+                try:
+                    got = self.try_robot(r, t_c, t_c2)
+                except _OutOfBudget:
+                    self.exhausted = True
+                    break
                 if got is None:
                     continue
                 k, w = got
@@ -305,6 +330,8 @@ class _Scheduler:
                 key = (max(e) - max(ends), w)
                 if best is None or key < best[0]:
                     best = (key, r, k, w)
+            if self.exhausted:
+                break
             if best is None:  # no wait resolves it
                 residual.append(c)
                 t_from = t_c2 + 1e-9
@@ -315,7 +342,7 @@ class _Scheduler:
             else:
                 self.waits[r].append((k, w))
             t_from = t_c2 + w
-        # out of tries: what is left, for the record
+        # out of tries (or of the budget): what is left, for the record
         lines = [self.timeline(0), self.timeline(1)]
         while (c := self.first_contact(lines, t_from)) is not None:
             residual.append(c)
@@ -325,7 +352,8 @@ class _Scheduler:
 
 def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wait: Sequence[np.ndarray],
                    contact: Contact, step: float, *, acceleration_limits: Sequence | None = None,
-                   wait_step_s: float = WAIT_STEP_S, max_iterations: int = MAX_ITERATIONS) -> Schedule:
+                   wait_step_s: float = WAIT_STEP_S, max_iterations: int = MAX_ITERATIONS,
+                   sample_budget: float | None = SAMPLE_BUDGET) -> Schedule:
     """Delay one of two robots at a time, where its spray is off, until they never touch.
 
     Parameters
@@ -338,23 +366,26 @@ def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wa
     step : largest joint step between samples of a robot's motion (rad or m)
     acceleration_limits : two ``(dof_r,)`` arrays (``min_wait_s``); None: no lower bound but
         ``wait_step_s``
-    wait_step_s : shortest wait tried, seconds (the waits found are within half of it of the
-        shortest on the doubling-and-bisection search)
-    max_iterations : most waits inserted (the rest is residual)
+    wait_step_s : shortest wait tried, seconds (the bisection stops within half of it, or 5 %)
+    max_iterations : most conflicts tried (what is left is residual)
+    sample_budget : the search asks ``contact`` about at most this many times the samples of the
+        whole common timeline (None: no limit); then what is left is residual and ``exhausted``
 
     Returns
     -------
     ``Schedule`` (module doc).  With fewer than two robots with states there is nothing to do.
     """
     if len(time_s) != 2 or any(len(t) == 0 for t in time_s):
-        return Schedule(tuple(np.array(t, float) for t in time_s), (), ())
+        return Schedule(tuple(np.array(t, float) for t in time_s), (), (), False, 0)
     mins = [np.zeros(len(t)) if acceleration_limits is None else min_wait_s(t, x, a)
             for t, x, a in zip(time_s, q, acceleration_limits or [None, None])]
-    s = _Scheduler(time_s, q, may_wait, contact, step, mins, wait_step_s)
+    full = len(sample_times(list(zip(time_s, q)), step))
+    s = _Scheduler(time_s, q, may_wait, contact, step, mins, wait_step_s,
+                   None if sample_budget is None else sample_budget * full)
     residual = s.run(max_iterations)
     waits = []
     for r in (0, 1):
         t_r = shifted_times(s.t0[r], s.waits[r])
         waits += [Wait(r, k, float(t_r[k]), float(w)) for k, w in s.waits[r]]
     return Schedule(tuple(shifted_times(s.t0[r], s.waits[r]) for r in (0, 1)), tuple(waits),
-                    tuple((float(a), float(b)) for a, b in residual))
+                    tuple((float(a), float(b)) for a, b in residual), s.exhausted, s.samples)

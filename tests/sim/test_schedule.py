@@ -127,3 +127,15 @@ def test_shifted_times_and_held_timeline_agree():
     np.testing.assert_allclose(tt, [0.0, 1.0, 1.5, 2.5, 2.75, 3.75])
     np.testing.assert_array_equal(src, [0, 1, 1, 2, 2, 3])
     np.testing.assert_array_equal(qq[:, 0], q[src, 0])
+
+
+def test_out_of_budget_the_conflict_is_residual():
+    ta, qa = _there_and_back(0.0, 0.5)
+    tb, qb = ta.copy(), 1.0 - qa
+    may = [np.zeros(21, bool), np.r_[True, np.zeros(20, bool)]]
+    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02, sample_budget=0.5)
+    assert s.exhausted and s.waits == () and len(s.residual) == 1
+    t_meet = 1.0                                                     # they meet at 0.5 m at t = 1 s
+    assert s.residual[0][0] < t_meet < s.residual[0][1]
+    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02)
+    assert not s.exhausted and s.samples > 0
