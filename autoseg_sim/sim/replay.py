@@ -907,6 +907,7 @@ class Replayer:
         return {"schedule_waits": len(waits), "schedule_wait_s": float(sum(w.duration_s for w in waits)),
                 "schedule_residual": [] if sched is None else [list(c) for c in sched.residual],
                 "schedule_exhausted": bool(sched is not None and sched.exhausted),
+                "schedule_samples": 0 if sched is None else int(sched.samples),
                 "schedule_waits_where": where}
 
     # ------------------------------------------------------------ collisions

@@ -77,6 +77,8 @@ CHUNK = 256
 #: 28k on the timeline, 8.7-10.6 s, nearly all PyBullet's ``performCollisionDetection``, about
 #: 65 us a sample here on a shared machine).
 SAMPLE_BUDGET = 20.0
+#: ... plus this many samples, for short timelines whose conflicts are long against them.
+SAMPLE_BUDGET_FLOOR = 100_000
 
 Contact = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -369,7 +371,8 @@ def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wa
     wait_step_s : shortest wait tried, seconds (the bisection stops within half of it, or 5 %)
     max_iterations : most conflicts tried (what is left is residual)
     sample_budget : the search asks ``contact`` about at most this many times the samples of the
-        whole common timeline (None: no limit); then what is left is residual and ``exhausted``
+        whole common timeline, plus ``SAMPLE_BUDGET_FLOOR`` (None: no limit); then what is left is
+        residual and ``exhausted``
 
     Returns
     -------
@@ -381,7 +384,7 @@ def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wa
             for t, x, a in zip(time_s, q, acceleration_limits or [None, None])]
     full = len(sample_times(list(zip(time_s, q)), step))
     s = _Scheduler(time_s, q, may_wait, contact, step, mins, wait_step_s,
-                   None if sample_budget is None else sample_budget * full)
+                   None if sample_budget is None else sample_budget * full + SAMPLE_BUDGET_FLOOR)
     residual = s.run(max_iterations)
     waits = []
     for r in (0, 1):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from autoseg_sim.sim import schedule
 from autoseg_sim.sim.schedule import held_timeline, sample_times, schedule_apart, shifted_times
 from autoseg_sim.sim.time_scaling import _accel_ratio, time_scale
 
@@ -129,10 +130,11 @@ def test_shifted_times_and_held_timeline_agree():
     np.testing.assert_array_equal(qq[:, 0], q[src, 0])
 
 
-def test_out_of_budget_the_conflict_is_residual():
+def test_out_of_budget_the_conflict_is_residual(monkeypatch):
     ta, qa = _there_and_back(0.0, 0.5)
     tb, qb = ta.copy(), 1.0 - qa
     may = [np.zeros(21, bool), np.r_[True, np.zeros(20, bool)]]
+    monkeypatch.setattr(schedule, "SAMPLE_BUDGET_FLOOR", 0)
     s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02, sample_budget=0.5)
     assert s.exhausted and s.waits == () and len(s.residual) == 1
     t_meet = 1.0                                                     # they meet at 0.5 m at t = 1 s
