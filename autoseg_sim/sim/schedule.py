@@ -291,19 +291,13 @@ class _Scheduler:
                 lo, w = w, min(2.0 * w, cap)
             if found is None:
                 continue
-            lo = max(lo, base)
-            if lo < found:  # narrow down, every candidate checked
-                a, b = lo, found
-                if not self.free_with(r, k, a, t_hold, t_c2 + a):
-                    while b - a > max(0.5 * self.wait_step, 0.05 * b):
-                        m = 0.5 * (a + b)
-                        if self.free_with(r, k, m, t_hold, t_c2 + m):
-                            b = m
-                        else:
-                            a = m
-                    found = b
+            a = lo  # 0 (found at the first try) or the last wait that was too short
+            while a > 0.0 and found - a > max(0.5 * self.wait_step, 0.05 * found):  # narrow it down
+                m = 0.5 * (a + found)
+                if self.free_with(r, k, m, t_hold, t_c2 + m):
+                    found = m
                 else:
-                    found = a
+                    a = m
             return k, found
         return None
 
