@@ -896,6 +896,9 @@ class Replayer:
         return sched
 
     def _schedule_report(self, sched: Schedule | None, tracks: list[RobotTrack]) -> dict:
+        """The ``schedule_*`` keys of the report: how many waits, how long in all, the contact runs left
+        (``[start, end]`` s on the scheduled timeline), whether the search ran out of its budget, the
+        samples it checked, and the longest waits (robot, start, duration, planned waypoint held)."""
         names = [r.name for r in self.booth.robots]
         waits = [] if sched is None else list(sched.waits)
         where = []
