@@ -85,7 +85,7 @@ from ..trajectory import Trajectory
 from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
-from .schedule import Schedule, held_timeline, sample_times, schedule_apart
+from .schedule import START, Schedule, held_timeline, sample_times, schedule_apart
 from .time_scaling import TimeScaling, time_scale, time_scale_passes
 
 #: Planned duration given to a joint move the robot makes between blocks it skips,
@@ -301,7 +301,7 @@ def scheduled_timelines(states: list[list[_State]], timelines: list[tuple[np.nda
     ``states``, ``timelines``: per robot, the states in order and ``(time (n,), q (n, dof))`` of
     every state; a wait of ``sched`` is at a reached state (its index among the reached ones) and
     delays every later state.  Returns ``(timelines, wait_after)``, ``wait_after[r]``: state index
-    in ``states[r]`` -> wait there, seconds.
+    in ``states[r]`` -> wait there, seconds (``schedule.START``: before the robot's first state).
     """
     wait_after: list[dict[int, float]] = [dict() for _ in states]
     if sched is None:
@@ -311,9 +311,9 @@ def scheduled_timelines(states: list[list[_State]], timelines: list[tuple[np.nda
         reached_seq = np.flatnonzero([s_.sol.reached for s_ in seq])
         shift = np.zeros(len(seq))
         for w in sched.waits_of(r):
-            i = int(reached_seq[w.index])
+            i = START if w.index == START else int(reached_seq[w.index])
             wait_after[r][i] = wait_after[r].get(i, 0.0) + w.duration_s
-            shift[i + 1:] += w.duration_s
+            shift[i + 1:] += w.duration_s  # START: every state
         out.append((t + shift, q))
     return out, wait_after
 
@@ -375,13 +375,14 @@ def assemble_reached(traj: Trajectory, states: list[list[_State]], timelines: li
             T, spray, cell, pas = traj.world_from_tool[i], False, int(traj.cell_id[i]), int(traj.pass_id[i])
             ok, pe, ae, tpl, cut = False, math.nan, math.nan, float(traj.time_s[i]), False
             flow = float(traj.flow_scale[i])
+        pre = wait_after[ri].get(START) if ri >= 0 and k == 0 else None  # the robot starts later
         if prev is not None:
             p_ri, p_k, p_spray, p_tpl = prev
             if ri >= 0 and ri == p_ri:
                 dt = max(float(timelines[ri][0][k] - timelines[ri][0][p_k] - wait_after[ri].get(p_k, 0.0)), 1e-6)
             else:
                 dt = max(tpl - p_tpl, 1e-6)
-            if spray and p_spray and (ri != p_ri or cut):
+            if spray and p_spray and pre is None and (ri != p_ri or cut):
                 # hand-over between robots, or a segment the robot does not track: no spray on it
                 d_break = min(1e-4, 0.5 * dt)
                 t += dt - d_break
@@ -389,6 +390,10 @@ def assemble_reached(traj: Trajectory, states: list[list[_State]], timelines: li
                 breaks += 1
                 dt = d_break
             t += dt
+        if pre is not None:  # standing at its first pose, spray off, until it starts
+            emit(t, T, False, cell, pas, -1.0, ri, ok, pe, ae, flow)
+            wait_index[ri][START] = len(out["t"]) - 1
+            t += pre
         emit(t, T, spray, cell, pas, pidx, ri, ok, pe, ae, flow)
         if ri >= 0:
             reached_index[ri][k] = len(out["t"]) - 1
@@ -856,11 +861,13 @@ class Replayer:
         if sched is not None and sched.waits_of(r.index):
             # each wait is a repeated state: the robot stands still from its start to its end
             waits = [(w.index, w.duration_s) for w in sched.waits_of(r.index)]
-            time_s, q, src = held_timeline(sc.time_s, q, waits)
+            time_s, q, src, copy = held_timeline(sc.time_s, q, waits)
             seq_of = np.flatnonzero(ok)
-            dup = np.r_[False, src[1:] == src[:-1]]
+            keys = [int(seq_of[k]) for k in src[copy]]
+            if waits[0][0] == START:  # its copy is the first row
+                keys[0] = START
             ridx = ridx[src].copy()
-            ridx[dup] = [widx[int(seq_of[k])] for k in src[dup]]
+            ridx[copy] = [widx[k] for k in keys]
             pidx = pidx[src]
         return RobotTrack(r.name, r.model.joint_names, time_s, q, pidx, ridx, np.ones(len(time_s), bool), sc,
                           np.array(r.model.velocity), np.array(r.model.acceleration))
@@ -910,6 +917,7 @@ class Replayer:
         return {"schedule_waits": len(waits), "schedule_wait_s": float(sum(w.duration_s for w in waits)),
                 "schedule_residual": [] if sched is None else [list(c) for c in sched.residual],
                 "schedule_exhausted": bool(sched is not None and sched.exhausted),
+                "schedule_dropped": bool(sched is not None and sched.dropped),
                 "schedule_samples": 0 if sched is None else int(sched.samples),
                 "schedule_waits_where": where}
 

@@ -13,8 +13,10 @@ removes such contacts by delaying one robot at a time:
 2. At the first contact, the conflict is the run of touching samples
    ``[t_c, t_c2]``.  For each robot a wait is tried at its hold points before
    ``t_c`` (states where it may wait, ``may_wait``: the spray is off there; the
-   first state of each such stretch, the latest first): the robot stays at that
-   state for ``w`` seconds, then goes on with the rest of its timeline ``w`` later.
+   first state of each such stretch, the latest first, ``MAX_HOLD_POINTS`` of them,
+   then the robot's start, ``START``, whatever its spray: it is off before the
+   start): the robot stays at that state for ``w`` seconds, then goes on with the
+   rest of its timeline ``w`` later.
    ``w`` grows from the state's smallest wait by doubling, and the first ``w``
    after which the common timeline from the hold point to ``t_c2 + w`` is free of
    contact (the held pose clear of the other robot's motion, and the robot's own
@@ -24,7 +26,10 @@ removes such contacts by delaying one robot at a time:
    grows to ``t_c2 + w``, and the next contact is looked for after it.  A conflict
    that no wait resolves is kept as residual, and so is anything left after
    ``max_iterations`` conflicts or once the search has asked about ``sample_budget``
-   times the samples of the whole timeline.
+   times the samples of the whole timeline.  Where contact is left, the waits are
+   kept only if the robots touch at fewer samples of the whole timeline with them
+   than without (else they are dropped, ``dropped``): a wait that parts one
+   conflict can lengthen the next.
 
 A wait is a stop: the robot brakes to rest at the held state and starts again.
 With the time scaling's acceleration rule (``time_scaling``: the velocity change
@@ -47,7 +52,7 @@ at its start only:
 >>> qb = 1.0 - qa
 >>> touch = lambda A, B: np.abs(A[:, 0] - B[:, 0]) < 0.1
 >>> s = schedule_apart([t, t], [qa, qb], [np.zeros(21, bool), np.r_[True, np.zeros(20, bool)]],
-...                    touch, step=0.01, wait_step_s=0.05)
+...                    touch, step=0.01, wait_step_s=0.05, may_start_later=(False, False))
 >>> [(w.robot, w.index) for w in s.waits], s.residual
 ([(1, 0)], ())
 >>> 0.2 <= s.waits[0].duration_s <= 0.225   # delayed by w, they keep 0.5 w apart: w = 0.2 s
@@ -63,6 +68,9 @@ import numpy as np
 
 from ..arrayops import sorted_unique
 
+#: The index of a wait before a robot's first state: the robot starts later (it stands at its first
+#: state, the spray off, until then).
+START = -1
 #: Most waits ``schedule_apart`` inserts before it reports what is left as residual.
 MAX_ITERATIONS = 50
 #: Shortest wait tried, seconds (the doubling starts here, the bisection stops at half of it).
@@ -114,6 +122,8 @@ class Schedule:
     exhausted: bool = False
     #: samples the contact callback was asked about
     samples: int = 0
+    #: waits were found but dropped: with them the robots touched at no fewer samples
+    dropped: bool = False
 
     @property
     def wait_s(self) -> float:
@@ -126,10 +136,13 @@ class Schedule:
 
 
 def shifted_times(time_s: np.ndarray, waits: Sequence[tuple[int, float]]) -> np.ndarray:
-    """(n,) state times after waits ``(index, duration)``: every state after ``index`` is later.
+    """(n,) state times after waits ``(index, duration)``: every state after ``index`` is later
+    (``index`` -1: a wait before the first state, ``START``).
 
     >>> shifted_times(np.array([0.0, 1.0, 2.0]), [(0, 0.5)]).tolist()
     [0.0, 1.5, 2.5]
+    >>> shifted_times(np.array([0.0, 1.0, 2.0]), [(START, 0.5)]).tolist()
+    [0.5, 1.5, 2.5]
     """
     t = np.array(time_s, float)
     for k, w in waits:
@@ -139,11 +152,14 @@ def shifted_times(time_s: np.ndarray, waits: Sequence[tuple[int, float]]) -> np.
 
 def held_timeline(time_s: np.ndarray, q: np.ndarray, waits: Sequence[tuple[int, float]]):
     """The joint timeline with each wait as a repeated state: ``(time (n+W,), q (n+W, dof),
-    source (n+W,) int)`` where ``source`` is the given state each row repeats.
+    source (n+W,) int, copy (n+W,) bool)`` where ``source`` is the given state each row repeats and
+    ``copy`` marks the added row (the end of a wait; for a wait at ``START``, its beginning).
 
-    >>> t, q, src = held_timeline(np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), [(0, 2.0)])
-    >>> t.tolist(), q[:, 0].tolist(), src.tolist()
-    ([0.0, 2.0, 3.0], [0.0, 0.0, 1.0], [0, 0, 1])
+    >>> t, q, src, copy = held_timeline(np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), [(0, 2.0)])
+    >>> t.tolist(), q[:, 0].tolist(), src.tolist(), copy.tolist()
+    ([0.0, 2.0, 3.0], [0.0, 0.0, 1.0], [0, 0, 1], [False, True, False])
+    >>> held_timeline(np.array([0.0, 1.0]), np.array([[0.0], [1.0]]), [(START, 2.0)])[0].tolist()
+    [0.0, 2.0, 3.0]
     """
     t = shifted_times(time_s, waits)
     q = np.asarray(q, float)
@@ -152,9 +168,12 @@ def held_timeline(time_s: np.ndarray, q: np.ndarray, waits: Sequence[tuple[int, 
         by[int(k)] = by.get(int(k), 0.0) + float(w)
     src = np.repeat(np.arange(len(t)), [2 if k in by else 1 for k in range(len(t))])
     tt = t[src].copy()
-    dup = np.r_[False, src[1:] == src[:-1]]
-    tt[dup] += np.array([by[int(k)] for k in src[dup]])
-    return tt, q[src], src
+    copy = np.r_[False, src[1:] == src[:-1]]
+    tt[copy] += np.array([by[int(k)] for k in src[copy]])
+    if START in by and len(t):  # standing at the first state from the start on
+        tt, src = np.r_[t[0] - by[START], tt], np.r_[0, src]
+        copy = np.r_[True, copy]
+    return tt, q[src], src, copy
 
 
 def sample_times(timelines: Sequence[tuple[np.ndarray, np.ndarray]], step: float) -> np.ndarray:
@@ -220,7 +239,7 @@ class _OutOfBudget(Exception):
 
 
 class _Scheduler:
-    def __init__(self, time_s, q, may_wait, contact, step, min_wait, wait_step_s, budget):
+    def __init__(self, time_s, q, may_wait, contact, step, min_wait, wait_step_s, budget, start_later):
         self.t0 = [np.asarray(t, float) for t in time_s]
         self.q = [np.asarray(x, float).reshape(len(t), -1) for t, x in zip(self.t0, q)]
         self.may = [np.asarray(m, bool) for m in may_wait]
@@ -231,14 +250,22 @@ class _Scheduler:
         self.samples = 0          # samples asked about so far
         self.budget = budget      # at most this many while searching (None: no limit)
         self.exhausted = False
+        self.start_later = start_later
+        self.dropped = False      # the waits found were dropped (they did not lessen the contact)
         self.waits: list[list[tuple[int, float]]] = [[], []]
         # hold points: the first state of each stretch where the robot may wait
         self.holds = [np.flatnonzero(m & ~np.r_[False, m[:-1]]) for m in self.may]
 
     def timeline(self, r: int, extra: tuple[int, float] | None = None):
         waits = self.waits[r] + ([extra] if extra else [])
-        t, q, _ = held_timeline(self.t0[r], self.q[r], waits)
+        t, q, _, _ = held_timeline(self.t0[r], self.q[r], waits)
         return t, q
+
+    def hold_time(self, r: int, k: int) -> float:
+        """When robot ``r`` would stop at hold point ``k`` (``START``: the start of its timeline)."""
+        if k == START:
+            return float(self.t0[r][0])
+        return float(shifted_times(self.t0[r], self.waits[r])[k])
 
     def first_contact(self, lines, t_from: float, t_to: float = math.inf):
         """First run ``(t_c, t_c2)`` of touching samples in ``[t_from, t_to]`` (a run still
@@ -263,6 +290,18 @@ class _Scheduler:
             last = float(chunk[-1])
         return None if start is None else (start, last)
 
+    def contact_runs(self, lines):
+        """Every run ``(start, end)`` of touching samples on the whole common timeline of ``lines``,
+        and the number of touching samples."""
+        ts = sample_times(lines, self.step)
+        hit = np.zeros(len(ts), bool)
+        for a in range(0, len(ts), CHUNK):
+            chunk = ts[a:a + CHUNK]
+            self.samples += len(chunk)
+            hit[a:a + CHUNK] = np.asarray(self.contact(joints_at(*lines[0], chunk), joints_at(*lines[1], chunk)), bool)
+        edges = np.flatnonzero(np.diff(np.r_[0, hit.astype(np.int8), 0]))
+        return [(float(ts[i]), float(ts[j - 1])) for i, j in zip(edges[::2], edges[1::2])], int(hit.sum())
+
     def free_with(self, r: int, k: int, w: float, t_hold: float, t_end: float) -> bool:
         if self.budget is not None and self.samples > self.budget:
             raise _OutOfBudget
@@ -276,9 +315,11 @@ class _Scheduler:
         t_r = shifted_times(self.t0[r], self.waits[r])
         t_o_end = float(shifted_times(self.t0[o], self.waits[o])[-1])
         holds = [int(k) for k in self.holds[r] if t_r[k] <= t_c + 1e-12][::-1][:MAX_HOLD_POINTS]
+        if self.start_later[r] and not (len(holds) and holds[-1] == 0):
+            holds.append(START)  # the last resort: start later (spray off before the start)
         for k in holds:
-            t_hold = float(t_r[k])
-            base = max(float(self.min_wait[r][k]), self.wait_step)
+            t_hold = self.hold_time(r, k)
+            base = max(float(self.min_wait[r][max(k, 0)]), self.wait_step)
             cap = max(t_o_end - t_hold, 0.0) + 2.0 * base
             lo, w = 0.0, base
             found = None
@@ -308,7 +349,8 @@ class _Scheduler:
         for _ in range(max_iterations):
             c = self.first_contact([self.timeline(0), self.timeline(1)], t_from)
             if c is None:
-                return residual
+                t_from = math.inf
+                break
             t_c, t_c2 = c
             ends = [float(shifted_times(self.t0[r], self.waits[r])[-1]) for r in (0, 1)]
             best = None
@@ -340,16 +382,26 @@ class _Scheduler:
             t_from = t_c2 + w
         # out of tries (or of the budget): what is left, for the record
         lines = [self.timeline(0), self.timeline(1)]
-        while (c := self.first_contact(lines, t_from)) is not None:
+        while t_from < math.inf and (c := self.first_contact(lines, t_from)) is not None:
             residual.append(c)
             t_from = c[1] + 1e-9
+        if residual and any(self.waits):
+            # not every contact parted: keep the waits only if the robots touch less often with them
+            runs, touching = self.contact_runs(lines)
+            runs0, touching0 = self.contact_runs([(self.t0[r], self.q[r]) for r in (0, 1)])
+            if touching >= touching0:
+                self.waits = [[], []]
+                self.dropped = True
+                return runs0
+            return runs
         return residual
 
 
 def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wait: Sequence[np.ndarray],
                    contact: Contact, step: float, *, acceleration_limits: Sequence | None = None,
                    wait_step_s: float = WAIT_STEP_S, max_iterations: int = MAX_ITERATIONS,
-                   sample_budget: float | None = SAMPLE_BUDGET) -> Schedule:
+                   sample_budget: float | None = SAMPLE_BUDGET,
+                   may_start_later: Sequence[bool] = (True, True)) -> Schedule:
     """Delay one of two robots at a time, where its spray is off, until they never touch.
 
     Parameters
@@ -367,6 +419,7 @@ def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wa
     sample_budget : the search asks ``contact`` about at most this many times the samples of the
         whole common timeline, plus ``SAMPLE_BUDGET_FLOOR`` (None: no limit); then what is left is
         residual and ``exhausted``
+    may_start_later : per robot, whether it may wait before its first state (``START``)
 
     Returns
     -------
@@ -378,11 +431,11 @@ def schedule_apart(time_s: Sequence[np.ndarray], q: Sequence[np.ndarray], may_wa
             for t, x, a in zip(time_s, q, acceleration_limits or [None, None])]
     full = len(sample_times(list(zip(time_s, q)), step))
     s = _Scheduler(time_s, q, may_wait, contact, step, mins, wait_step_s,
-                   None if sample_budget is None else sample_budget * full + SAMPLE_BUDGET_FLOOR)
+                   None if sample_budget is None else sample_budget * full + SAMPLE_BUDGET_FLOOR,
+                   [bool(x) for x in may_start_later])
     residual = s.run(max_iterations)
     waits = []
     for r in (0, 1):
-        t_r = shifted_times(s.t0[r], s.waits[r])
-        waits += [Wait(r, k, float(t_r[k]), float(w)) for k, w in s.waits[r]]
+        waits += [Wait(r, k, s.hold_time(r, k), float(w)) for k, w in s.waits[r]]
     return Schedule(tuple(shifted_times(s.t0[r], s.waits[r]) for r in (0, 1)), tuple(waits),
-                    tuple((float(a), float(b)) for a, b in residual), s.exhausted, s.samples)
+                    tuple((float(a), float(b)) for a, b in residual), s.exhausted, s.samples, s.dropped)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from autoseg_sim.sim import schedule
-from autoseg_sim.sim.schedule import held_timeline, sample_times, schedule_apart, shifted_times
+from autoseg_sim.sim.schedule import START, held_timeline, sample_times, schedule_apart, shifted_times
 from autoseg_sim.sim.time_scaling import _accel_ratio, time_scale
 
 GAP = 0.1  # the point robots touch when closer than this (m)
@@ -39,7 +39,7 @@ def test_two_points_meeting_head_on_wait_the_analytic_time():
     ta, qa = _there_and_back(0.0, 0.5)
     tb, qb = ta.copy(), 1.0 - qa
     may = [np.zeros(21, bool), np.r_[True, np.zeros(20, bool)]]
-    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02)
+    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02, may_start_later=(False, False))
     assert [(w.robot, w.index, w.start_s) for w in s.waits] == [(1, 0, 0.0)]
     assert 0.2 <= s.waits[0].duration_s <= 0.2 + 0.01 + 1e-9
     assert s.residual == ()
@@ -70,7 +70,7 @@ def test_a_hold_point_in_the_other_robots_way_is_not_used():
     may = [np.zeros(21, bool), np.array([True, False, True, False, False])]
     assert _touch(qa[9:12], np.full((3, 1), 0.55)).any()           # robot 0 passes the held pose
     assert not _touch(qa, np.full((21, 1), 1.0)).any()              # but never the start
-    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02)
+    s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02, may_start_later=(False, False))
     assert [(w.robot, w.index) for w in s.waits] == [(1, 0)]
     assert s.residual == ()
     assert _min_gap(s, [(ta, qa), (tb, qb)]) >= GAP - 1e-6
@@ -102,7 +102,7 @@ def test_waits_keep_the_acceleration_rule(rng):
     s = schedule_apart([ta, tb], [qa, qb], [np.zeros(21, bool), np.ones(42, bool)], _touch, step=0.005,
                        acceleration_limits=[amax, amax], wait_step_s=0.01)
     assert s.waits and s.residual == ()
-    t, q, _ = held_timeline(tb, qb, [(w.index, w.duration_s) for w in s.waits_of(1)])
+    t, q, _, _ = held_timeline(tb, qb, [(w.index, w.duration_s) for w in s.waits_of(1)])
     assert _accel_ratio(np.diff(q, axis=0), np.diff(t), amax, True).max() <= 1.0 + 1e-9
     assert _min_gap(s, [(ta, qa), (tb, qb)]) >= GAP - 1e-3
 
@@ -123,11 +123,15 @@ def test_shifted_times_and_held_timeline_agree():
     t = np.array([0.0, 1.0, 2.0, 3.0])
     q = np.arange(4.0)[:, None]
     waits = [(1, 0.5), (2, 0.25)]
-    tt, qq, src = held_timeline(t, q, waits)
+    tt, qq, src, copy = held_timeline(t, q, waits)
     np.testing.assert_allclose(shifted_times(t, waits), [0.0, 1.0, 2.5, 3.75])
     np.testing.assert_allclose(tt, [0.0, 1.0, 1.5, 2.5, 2.75, 3.75])
     np.testing.assert_array_equal(src, [0, 1, 1, 2, 2, 3])
     np.testing.assert_array_equal(qq[:, 0], q[src, 0])
+    assert copy.tolist() == [False, False, True, False, True, False]
+    tt, qq, src, copy = held_timeline(t, q, [(START, 1.0)] + waits)  # and it starts 1 s later
+    np.testing.assert_allclose(tt, [0.0, 1.0, 2.0, 2.5, 3.5, 3.75, 4.75])
+    assert src.tolist() == [0, 0, 1, 1, 2, 2, 3] and copy.tolist() == [True, False, False, True, False, True, False]
 
 
 def test_out_of_budget_the_conflict_is_residual(monkeypatch):
@@ -141,3 +145,17 @@ def test_out_of_budget_the_conflict_is_residual(monkeypatch):
     assert s.residual[0][0] < t_meet < s.residual[0][1]
     s = schedule_apart([ta, tb], [qa, qb], may, _touch, step=0.01, wait_step_s=0.02)
     assert not s.exhausted and s.samples > 0
+
+
+def test_a_robot_that_may_stop_nowhere_starts_later():
+    # as head-on above, but robot 1 sprays from its first state on: it waits before its start,
+    # which is the same as a wait at a first state at rest, 0.2 s
+    ta, qa = _there_and_back(0.0, 0.5)
+    tb, qb = ta.copy(), 1.0 - qa
+    s = schedule_apart([ta, tb], [qa, qb], [np.zeros(21, bool), np.zeros(21, bool)], _touch, step=0.01,
+                       wait_step_s=0.02, may_start_later=(False, True))
+    assert s.waits[0].robot == 1
+    assert len(s.waits) == 1 and s.waits[0].index == START and s.waits[0].start_s == 0.0
+    assert 0.2 <= s.waits[0].duration_s <= 0.2 + 0.01 + 1e-9 and s.residual == ()
+    assert _min_gap(s, [(ta, qa), (tb, qb)]) >= GAP - 1e-6
+    np.testing.assert_allclose(s.time_s[s.waits[0].robot], ta + s.waits[0].duration_s)
