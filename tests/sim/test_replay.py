@@ -459,8 +459,13 @@ def _sprayed_segments(traj: Trajectory):
     return traj.world_from_tool[i], traj.world_from_tool[i + 1], np.diff(traj.time_s)[i], traj.flow_scale[i]
 
 
-def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart():
+@pytest.mark.parametrize("start_sprayed", [False, True])
+def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart(start_sprayed):
     traj = _crossing_cells(-0.1)
+    if start_sprayed:  # each cell sprays from its first waypoint on: a robot can only start later
+        spray = traj.spray_on.copy()
+        spray[[0, int(np.flatnonzero(traj.cell_id == 1)[0])]] = True
+        traj = Trajectory(traj.time_s, traj.world_from_tool, spray, traj.cell_id, traj.pass_id)
     base = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4)
     with Replayer(None, dataclasses.replace(base, schedule_robots=False)) as rp:
         plain = rp.run(traj)
@@ -483,11 +488,15 @@ def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart():
     # the waits: a robot standing still, with the spray off, as long as reported
     waits = [k for k, p in enumerate(res.planned_index) if p < 0]
     assert len(waits) == rep["schedule_waits"]
-    for k in waits:
-        assert not res.reached.spray_on[k] and res.robot[k] >= 0
-        np.testing.assert_array_equal(res.reached.world_from_tool[k], res.reached.world_from_tool[k - 1])
-    assert sum(res.reached.time_s[k] - res.reached.time_s[k - 1] for k in waits) == \
+    for k in waits:  # a wait ends at its copy; a later start begins at it
+        j = k + 1 if start_sprayed else k - 1
+        assert not res.reached.spray_on[k] and res.robot[k] == res.robot[j] >= 0
+        np.testing.assert_array_equal(res.reached.world_from_tool[k], res.reached.world_from_tool[j])
+    step = 1 if start_sprayed else -1
+    assert sum(abs(res.reached.time_s[k] - res.reached.time_s[k + step]) for k in waits) == \
         pytest.approx(rep["schedule_wait_s"])
+    if start_sprayed:
+        assert [w["start_s"] for w in rep["schedule_waits_where"]] == [0.0]
     # the film is made of the same sprayed segments: same poses, durations and flows
     for x, y in zip(_sprayed_segments(res.reached), _sprayed_segments(plain.reached)):
         np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-12)
@@ -502,7 +511,7 @@ def test_two_robots_whose_cells_overlap_in_space_are_scheduled_apart():
     held = []
     for tr in res.tracks:
         same = np.flatnonzero(np.all(np.diff(tr.q, axis=0) == 0, axis=1))
-        held += tr.reached_index[same + 1].tolist()
+        held += [int(x) for i in same for x in tr.reached_index[[i, i + 1]] if x in waits]
         assert np.all(np.diff(tr.time_s) > 0)
     assert sorted(held) == waits
 
@@ -518,7 +527,7 @@ def _states(traj: Trajectory, idx, robot_q: float):
 
 def test_assemble_reached_puts_each_robot_on_its_own_timeline_with_its_waits():
     from autoseg_sim.sim.replay import assemble_reached, scheduled_timelines
-    from autoseg_sim.sim.schedule import Schedule, Wait
+    from autoseg_sim.sim.schedule import START, Schedule, Wait
     # six planned waypoints 1 s apart; robot 0 does 0-2, robot 1 does 3-5 and waits 2 s at its
     # first (spray-off) state; robot 1's own timeline runs twice as fast as the plan
     T = np.tile(np.eye(4), (6, 1, 1))
@@ -549,3 +558,14 @@ def test_assemble_reached_puts_each_robot_on_its_own_timeline_with_its_waits():
     assert asm.breaks == 1 and asm.arrays["planned_index"].tolist() == [0, 1, 2, -1, 3, 4, 5]
     np.testing.assert_allclose(asm.reached.time_s, [0.0, 1.0, 2.0, 3.0 - 1e-4, 3.0, 3.5, 4.0])
     assert not asm.reached.segment_spray[2] and not asm.reached.segment_spray[3]
+    # robot 1 starts 1.5 s later, its first state sprayed: a spray-off copy of its first pose first
+    sched = Schedule((np.array([0.0, 1.0, 2.0]), np.array([1.5, 2.0, 2.5])), (Wait(1, START, 0.0, 1.5),), ())
+    lines, wait_after = scheduled_timelines(states, [(np.array([0.0, 1.0, 2.0]), np.zeros((3, 7))),
+                                                     (np.array([0.0, 0.5, 1.0]), np.zeros((3, 7)))], sched)
+    assert wait_after == [{}, {START: 1.5}]
+    np.testing.assert_allclose(lines[1][0], [1.5, 2.0, 2.5])
+    asm = assemble_reached(traj2, states, lines, wait_after)
+    np.testing.assert_allclose(asm.reached.time_s, [0.0, 1.0, 2.0, 3.0, 4.5, 5.0, 5.5])
+    assert asm.reached.spray_on.tolist() == [True, True, True, False, True, True, True] and asm.breaks == 0
+    assert asm.arrays["planned_index"].tolist() == [0, 1, 2, -1, 3, 4, 5]
+    assert asm.wait_index == [{}, {START: 3}] and [x.tolist() for x in asm.reached_index] == [[0, 1, 2], [4, 5, 6]]
