@@ -42,9 +42,9 @@ that poses both robots in PyBullet), so the schedule is tested without a booth.
 
 Example
 -------
-Two point "robots" on a line, 1 m apart, each moving 1 m towards the other over
-1 s and back (at 1 m/s); they touch when closer than 0.1 m.  Robot 1 may wait
-at its start only:
+Two point "robots" on a line, 1 m apart, each moving 0.5 m towards the other over
+1 s and back (0.5 m/s); they touch when closer than 0.1 m.  Robot 1 may wait
+at its first state only (neither may start later):
 
 >>> import numpy as np
 >>> t = np.linspace(0.0, 2.0, 21)
@@ -71,7 +71,7 @@ from ..arrayops import sorted_unique
 #: The index of a wait before a robot's first state: the robot starts later (it stands at its first
 #: state, the spray off, until then).
 START = -1
-#: Most waits ``schedule_apart`` inserts before it reports what is left as residual.
+#: Most conflicts ``schedule_apart`` tries to part before it reports what is left as residual.
 MAX_ITERATIONS = 50
 #: Shortest wait tried, seconds (the doubling starts here, the bisection stops at half of it).
 WAIT_STEP_S = 0.25
