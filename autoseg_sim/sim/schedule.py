@@ -13,9 +13,10 @@ removes such contacts by delaying one robot at a time:
 2. At the first contact, the conflict is the run of touching samples
    ``[t_c, t_c2]``.  For each robot a wait is tried at its hold points before
    ``t_c`` (states where it may wait, ``may_wait``: the spray is off there; the
-   first state of each such stretch, the latest first, ``MAX_HOLD_POINTS`` of them,
-   then the robot's start, ``START``, whatever its spray: it is off before the
-   start): the robot stays at that state for ``w`` seconds, then goes on with the
+   first state of each such stretch, the latest first, ``MAX_HOLD_POINTS`` of them;
+   only where none of either robot parts them, the robot's start, ``START``,
+   whatever its spray: it is off before the start; its check spans the timeline
+   from 0): the robot stays at that state for ``w`` seconds, then goes on with the
    rest of its timeline ``w`` later.
    ``w`` grows from the state's smallest wait by doubling, and the first ``w``
    after which the common timeline from the hold point to ``t_c2 + w`` is free of
@@ -309,14 +310,15 @@ class _Scheduler:
         lines[r] = self.timeline(r, (k, w))
         return self.first_contact(lines, t_hold, t_end) is None
 
-    def try_robot(self, r: int, t_c: float, t_c2: float):
-        """The best wait ``(k, w)`` of robot ``r`` for the conflict at ``[t_c, t_c2]``, or None."""
+    def try_robot(self, r: int, t_c: float, t_c2: float, start: bool = False):
+        """The best wait ``(k, w)`` of robot ``r`` for the conflict at ``[t_c, t_c2]``, or None: at
+        its hold points, or (``start``) at ``START``."""
         o = 1 - r
         t_r = shifted_times(self.t0[r], self.waits[r])
         t_o_end = float(shifted_times(self.t0[o], self.waits[o])[-1])
         holds = [int(k) for k in self.holds[r] if t_r[k] <= t_c + 1e-12][::-1][:MAX_HOLD_POINTS]
-        if self.start_later[r] and not (len(holds) and holds[-1] == 0):
-            holds.append(START)  # the last resort: start later (spray off before the start)
+        if start:  # the last resort: start later (spray off before the start)
+            holds = [START] if self.start_later[r] and not (len(holds) and holds[-1] == 0) else []
         for k in holds:
             t_hold = self.hold_time(r, k)
             base = max(float(self.min_wait[r][max(k, 0)]), self.wait_step)
@@ -354,9 +356,11 @@ class _Scheduler:
             t_c, t_c2 = c
             ends = [float(shifted_times(self.t0[r], self.waits[r])[-1]) for r in (0, 1)]
             best = None
-            for r in (0, 1):
+            for start, r in ((False, 0), (False, 1), (True, 0), (True, 1)):
+                if start and best is not None:
+                    break  # a robot starts later only where no hold point parts the robots
                 try:
-                    got = self.try_robot(r, t_c, t_c2)
+                    got = self.try_robot(r, t_c, t_c2, start)
                 except _OutOfBudget:
                     self.exhausted = True
                     break
