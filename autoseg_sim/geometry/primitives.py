@@ -1,9 +1,10 @@
-"""Analytic test surfaces (sphere, hemisphere, cylinder, torus, plane) as ``(V, F)`` arrays.
+"""Analytic test surfaces (sphere, hemisphere, cylinder, torus, plane) as ``(V, F)`` arrays, and a bump.
 
 Pure functions: each returns new arrays ``V (n, 3) float64`` (metres) and
 ``F (m, 3) int64`` with outward (or +z) facing winding, sized by a target
 ``edge_length`` in metres.  Used by the tests (analytic ground truth) and by
-the scene generators.
+the scene generators.  :func:`bump` displaces the vertices of a flat face of
+any of them (or of a scene's mesh) by a smooth cosine-squared bump.
 
 Example
 -------
@@ -170,3 +171,47 @@ def hemisphere(radius: float, edge_length: float, jitter: float = 0.0, seed: int
         V = V + d * interior[:, None]
         V = V / np.linalg.norm(V, axis=1, keepdims=True) * radius
     return V, F
+
+
+def bump(V: np.ndarray, centre, normal, height: float, diameter: float, plane_tol: float = 1e-9) -> np.ndarray:
+    """New vertices with a cosine-squared bump raised on the plane through ``centre`` normal to ``normal``.
+
+    A vertex on that plane (within ``plane_tol`` metres of it) at distance ``r < diameter / 2`` from
+    ``centre`` moves by ``height * cos^2(pi r / diameter)`` along the unit ``normal``; every other
+    vertex stays.  The profile has zero slope at the top and at the rim (C1), its top curvature is
+    ``2 height (pi / diameter)^2`` (39.5 1/m for 2 cm over 10 cm), and the rim is the circle of
+    ``diameter``, so the bump's footprint is exact.
+
+    Parameters
+    ----------
+    V : (n, 3) float64 vertices, metres (not modified)
+    centre : (3,) a point on the flat face, metres;  normal : (3,) its normal (normalised here)
+    height : metres along ``normal`` (negative: a dent);  diameter : metres, > 0
+    plane_tol : metres: how far from the plane a vertex may be and still count as on it
+
+    Returns
+    -------
+    (n, 3) float64, the displaced vertices
+
+    Example
+    -------
+    >>> V, F = plane(0.4, 0.4, edge_length=0.01)
+    >>> W = bump(V, [0.2, 0.2, 0.0], [0, 0, 1], height=0.02, diameter=0.1)
+    >>> round(float(W[:, 2].max()), 6), int((W[:, 2] > 0).sum()) > 50, float(V[:, 2].max())
+    (0.02, True, 0.0)
+    """
+    V = np.asarray(V, dtype=np.float64)
+    c = np.asarray(centre, dtype=np.float64).reshape(3)
+    n = np.asarray(normal, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
+        raise ValueError("normal must be a finite non-zero vector")
+    if not diameter > 0:
+        raise ValueError("diameter must be > 0")
+    n = n / np.linalg.norm(n)
+    d = V - c
+    along = d @ n
+    r = np.linalg.norm(d - along[:, None] * n, axis=1)
+    on = (np.abs(along) <= plane_tol) & (r < diameter / 2)
+    out = V.copy()
+    out[on] += (height * np.cos(math.pi * r[on] / diameter) ** 2)[:, None] * n
+    return out
