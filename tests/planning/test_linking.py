@@ -156,3 +156,80 @@ def test_jitter_in_spacing_and_normals_makes_no_large_tangential_acceleration(rn
     # and the pass still takes the time of its (smoothed) surface length at V0
     Ps = wp.W[on, :3, 3] + H * wp.W[on, :3, 2]  # the pass points: the bell less H along the normal (-z)
     assert t[on[-1]] - t[on[0]] == pytest.approx(np.linalg.norm(np.diff(Ps, axis=0), axis=1).sum() / V0, rel=1e-9)
+
+
+# ------------------------------------------------------------------ the order of a cell's passes
+from autoseg_sim.planning.linking import link_time_s, order_passes, shorter_pass_order  # noqa: E402
+
+
+def _order_time(entries, exits, order, t):
+    return sum(float(t(np.linalg.norm((exits[i] if not ri else entries[i]) - (entries[j] if not rj else exits[j]))))
+               for (i, ri), (j, rj) in zip(order[:-1], order[1:]))
+
+
+def _t(d):
+    return link_time_s(d, 0.35, 0.8, 0.15, 0.8)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shorter_pass_order_is_a_permutation_never_slower_and_near_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    k = 6
+    E = rng.uniform(0, 1.5, (k, 3))
+    X = E + rng.normal(scale=0.4, size=(k, 3))
+    start = [(i, False) for i in range(k)]
+    got = shorter_pass_order(E, X, start, _t)
+    assert sorted(i for i, _ in got) == list(range(k))
+    best = min(_order_time(E, X, list(zip(p, r)), _t)
+               for p in itertools.permutations(range(k)) for r in itertools.product([False, True], repeat=k))
+    assert _order_time(E, X, got, _t) <= _order_time(E, X, start, _t) + 1e-12
+    assert _order_time(E, X, got, _t) <= 1.25 * best + 1e-9
+
+
+def test_back_and_forth_is_kept_and_interleaved_groups_are_painted_one_after_the_other():
+    # 8 parallel 1 m passes 7.5 cm apart, painted back and forth: nothing to gain, the order stays
+    y = 0.075 * np.arange(8)
+    E = np.c_[np.zeros(8), y, np.zeros(8)]
+    X = E + [1.0, 0, 0]
+    level = [(i, i % 2 == 1) for i in range(8)]
+    assert shorter_pass_order(E, X, level, _t) == level
+    # fill passes of two gaps 2 m apart whose levels interleave (as fill passes of different families
+    # do): the level order jumps between the gaps 7 times; the shorter order once, within each gap
+    # back and forth (7 links: 6 of one spacing and one jump)
+    E2 = np.c_[np.where(np.arange(8) % 2 == 0, 0.0, 3.0), y, np.zeros(8)]
+    X2 = E2 + [0.3, 0, 0]
+    jumps = lambda o: sum(abs(E2[i, 0] - E2[j, 0]) > 1 for (i, _), (j, _) in zip(o[:-1], o[1:]))  # noqa: E731
+    assert jumps(level) == 7
+    got = shorter_pass_order(E2, X2, level, _t)
+    assert jumps(got) == 1
+    assert _order_time(E2, X2, got, _t) == pytest.approx((6 * 0.075 + (np.hypot(2.7, 0.075) + 0.3)) / 0.8, rel=0.2)
+    with pytest.raises(Exception):
+        shorter_pass_order(E, X, level[:-1], _t)
+
+
+def test_cell_sequence_paints_interleaved_fill_passes_with_fewer_air_moves():
+    """Passes over two strips of a plate 2 m apart, levels interleaved: the level order needs an air
+    move for every pass, the cell sequence one; the sprayed waypoints are the same."""
+    s = np.linspace(0.0, 0.3, 21)
+    passes = []
+    for k in range(8):
+        x0 = 0.0 if k % 2 == 0 else 2.0
+        P = np.c_[x0 + s, np.full_like(s, 0.075 * k), np.zeros_like(s)]
+        N = np.tile([0.0, 0.0, 1.0], (len(s), 1))
+        p = _pass(P, N)
+        from dataclasses import replace
+
+        passes.append(replace(p, level_m=0.075 * k))
+    assert [i for i, _ in order_passes(passes)] == list(range(8))
+    lk = _linker()
+    lk.o = LinkOptions(standoff_m=H, speed_m_s=V0, overshoot_m=0.1, turn_max_m=0.35, clearance_m=0.1)
+    wp = lk.cell_sequence(passes, list(range(8)), 0)
+    assert lk.air.count == 1 and lk.turns == 6
+    level = CellLinker(lk.o, None, AirMover(None, 0.15, V0))._sequence(passes, list(range(8)), 0,
+                                                                        order_passes(passes), {})
+    t_new = times_for(wp.W, wp.seg_speed, wp.seg_exact)[-1]
+    t_level = times_for(level.W, level.seg_speed, level.seg_exact)[-1]
+    assert t_new < 0.6 * t_level
+    # the same sprayed poses, passes only reordered
+    key = lambda w: np.sort(np.round(w.W[w.spray][:, :3, 3], 9).view([("", float)] * 3).ravel())  # noqa: E731
+    assert np.array_equal(key(wp), key(level))
