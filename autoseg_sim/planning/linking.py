@@ -17,7 +17,10 @@ Within a cell (``cell_sequence``):
   when this was written (``simulate --no-robot``, same machine): cycle time
   CGAL sheet 1338 -> 918 s (air moves 353 -> 66), Utah teapot 2318 -> 1770 s,
   focus 670 -> 516 s, extruded_hole 98.8 -> 88.7 s, the film the same to
-  the last digit (the order of passes changes no sprayed pose);
+  the last digit (the order of passes changes no sprayed pose).  The raster
+  planner links its passes here too and gains more: CGAL sheet 967 -> 468 s
+  (air moves 115 -> 6), teapot 1098 -> 1017 s, focus 526 -> 317 s,
+  extruded_hole 121 -> 76 s;
 * a pass moves at ``speed_m_s`` times its ``Pass.speed_factor`` (1 unless
   the planner raised it, see ``offset_passes.area_speed_factors``);
 * each open pass is extended at both ends by ``overshoot_m`` along its end
