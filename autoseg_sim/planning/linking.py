@@ -5,7 +5,8 @@ Within a cell (``cell_sequence``):
 * passes are painted in order of their level (offset distance), back and
   forth: each pass starts at the end nearer to where the previous one
   finished;
-* that order is then shortened (``shorter_pass_order``): moving one pass
+* with ``[plan] pass_order = "shortest"`` that order is then shortened
+  (``shorter_pass_order``): moving one pass
   (either way round) elsewhere in the sequence or reversing a run of passes,
   whenever the estimated time of the moves between them (``link_time_s``: a
   turn where the ends are at most ``turn_max_m`` apart, else an air move)
@@ -20,7 +21,10 @@ Within a cell (``cell_sequence``):
   the last digit (the order of passes changes no sprayed pose).  The raster
   planner links its passes here too and gains more: CGAL sheet 967 -> 468 s
   (air moves 115 -> 6), teapot 1098 -> 1017 s, focus 526 -> 317 s,
-  extruded_hole 121 -> 76 s;
+  extruded_hole 121 -> 76 s.  It is not the default: the robots follow the
+  shortened order worse (regression cases with the robots: sphere_cap cv
+  0.046 -> 0.113 with 98.4 -> 93.9 % of the waypoints reached, focus
+  0.047 -> 0.058), so the order a robot can paint wins over the ideal cycle;
 * a pass moves at ``speed_m_s`` times its ``Pass.speed_factor`` (1 unless
   the planner raised it, see ``offset_passes.area_speed_factors``);
 * each open pass is extended at both ends by ``overshoot_m`` along its end
@@ -269,6 +273,7 @@ class LinkOptions:
     smoothing_m: float = 0.0  # Gaussian smoothing of the tool path along each pass (tool_poses.smooth_pass)
     axis_smoothing_m: float | None = None  # of the spray axis (tool_poses.pass_tool_frames; None: smoothing_m)
     speed_smoothing_m: float = 0.0  # window of the surface speed ratio (surface_speed.surface_speed_ratio)
+    pass_order: str = "level"  # "shortest": the level order shortened by shorter_pass_order ([plan] pass_order)
 
 
 def order_passes(passes: list[Pass], start: np.ndarray | None = None) -> list[tuple[int, bool]]:
@@ -560,11 +565,11 @@ class CellLinker:
                          np.full(n - 1, self.o.speed_m_s))
 
     def cell_sequence(self, passes: list[Pass], pass_ids: list[int], cell: int) -> Waypoints:
-        """All passes of a cell linked back and forth, in the shorter of the level order and the order
-        ``shorter_pass_order`` finds from it (module doc)."""
+        """All passes of a cell linked back and forth, in the level order, or with ``pass_order =
+        "shortest"`` in the shorter of it and the order ``shorter_pass_order`` finds from it (module doc)."""
         level = order_passes(passes)
         forward = {}
-        if len(passes) >= 3:
+        if len(passes) >= 3 and self.o.pass_order == "shortest":
             for i, p in enumerate(passes):
                 forward[i] = self.pass_waypoints(p, pass_ids[i])
             entries = np.stack([forward[i].W[0, :3, 3] for i in range(len(passes))])

@@ -145,6 +145,13 @@ class PlanConfig(ConfigTable):
                "the share of its cell it does not own, so a cell gets the paint of its area; constant: every "
                "pass at speed_m_s",
         "computed": "film for both planners"})
+    pass_order: str = field(default="level", metadata={
+        "choices": ("level", "shortest"),
+        "doc": "the order of a cell's passes: level (by offset, back and forth) or shortest (the level order "
+               "shortened by moving a pass or reversing a run where the links take less time, "
+               "linking.shorter_pass_order). shortest cuts the ideal cycle (CGAL sheet 1338 -> 918 s, focus "
+               "670 -> 516 s) but the robots follow it worse (sphere_cap with the robots: cv 0.046 -> 0.113, "
+               "waypoints reached 98.4 -> 93.9 %; focus cv 0.047 -> 0.058), so level is the default"})
     max_speed_m_s: float = field(default=1.5, metadata={
         "gt": 0.0, "max": 10.0, "unit": "m/s",
         "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})
@@ -285,6 +292,7 @@ def resolve_parameters(config: PlanConfig, spray_config=None, target_thickness_u
         "max_cells_per_cell": int(config.max_cells_per_cell),
         "pass_speed": config.pass_speed or "film",
         "max_speed_m_s": float(config.max_speed_m_s),
+        "pass_order": config.pass_order,
         "min_speed_m_s": float(config.min_speed_m_s),
         "max_tcp_acceleration_m_s2": float(config.max_tcp_acceleration_m_s2),
         "speed_knot_m": float(config.speed_knot_m if config.speed_knot_m else spacing),
@@ -316,7 +324,8 @@ def _link(surface: Surface, passes: list[Pass], cell_ids: list[int], p: Mapping[
     opts = LinkOptions(standoff_m=p["standoff_m"], speed_m_s=p["speed_m_s"], overshoot_m=p["overshoot_m"],
                        turn_max_m=p["turn_max_m"], clearance_m=p["clearance_m"],
                        speed_reference=p["speed_reference"], smoothing_m=p["path_smoothing_m"],
-                       axis_smoothing_m=p["axis_smoothing_m"], speed_smoothing_m=p["speed_smoothing_m"])
+                       axis_smoothing_m=p["axis_smoothing_m"], speed_smoothing_m=p["speed_smoothing_m"],
+                       pass_order=p.get("pass_order", "level"))
     linker = CellLinker(opts, checker, air)
     seqs: list[Waypoints] = []
     counts: list[dict] = []

@@ -208,8 +208,8 @@ def test_back_and_forth_is_kept_and_interleaved_groups_are_painted_one_after_the
 
 
 def test_cell_sequence_paints_interleaved_fill_passes_with_fewer_air_moves():
-    """Passes over two strips of a plate 2 m apart, levels interleaved: the level order needs an air
-    move for every pass, the cell sequence one; the sprayed waypoints are the same."""
+    """Passes over two strips of a plate 2 m apart, levels interleaved: the level order (the default)
+    needs an air move for every pass, the shortest order one; the sprayed waypoints are the same."""
     s = np.linspace(0.0, 0.3, 21)
     passes = []
     for k in range(8):
@@ -223,6 +223,11 @@ def test_cell_sequence_paints_interleaved_fill_passes_with_fewer_air_moves():
     assert [i for i, _ in order_passes(passes)] == list(range(8))
     lk = _linker()
     lk.o = LinkOptions(standoff_m=H, speed_m_s=V0, overshoot_m=0.1, turn_max_m=0.35, clearance_m=0.1)
+    lk.cell_sequence(passes, list(range(8)), 0)
+    assert lk.air.count == 7 and lk.turns == 0          # the level order, pass by pass across the gap
+    lk = _linker()
+    lk.o = LinkOptions(standoff_m=H, speed_m_s=V0, overshoot_m=0.1, turn_max_m=0.35, clearance_m=0.1,
+                       pass_order="shortest")
     wp = lk.cell_sequence(passes, list(range(8)), 0)
     assert lk.air.count == 1 and lk.turns == 6
     level = CellLinker(lk.o, None, AirMover(None, 0.15, V0))._sequence(passes, list(range(8)), 0,
