@@ -1,5 +1,6 @@
 """Argument parsing shared by the scripts: one-line errors with exit code 2, the module docstring
-as description and epilog, and a positive-length argument type.  (Not a script itself.)"""
+as description and epilog, and argument types (a positive length, a positive number, integers
+>= 1 and >= 0).  (Not a script itself.)"""
 from __future__ import annotations
 
 import argparse
@@ -29,3 +30,29 @@ def positive_length(text: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise argparse.ArgumentTypeError(f"must be a positive length in metres, got {text}")
     return v
+
+
+def positive_number(text: str) -> float:
+    """``argparse`` type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def int_at_least(minimum: int):
+    """``argparse`` type factory: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if v < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text}")
+        return v
+
+    return parse

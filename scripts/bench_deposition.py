@@ -43,8 +43,6 @@ Usage: scripts/bench_deposition.py [--out bench_out/deposition.json] [--trajecto
 """
 from __future__ import annotations
 
-import argparse
-import math
 import platform
 import sys
 import time
@@ -55,7 +53,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _script_cli import parser_from_doc, positive_length  # noqa: E402 (scripts/ is on sys.path)
+from _script_cli import int_at_least, parser_from_doc, positive_length, positive_number  # noqa: E402 (scripts/ is on sys.path)
 
 from autoseg_sim.atomic_io import write_json  # noqa: E402
 from autoseg_sim.geometry.surface import Surface  # noqa: E402
@@ -184,36 +182,6 @@ def _g(x) -> str:
     return "n/a" if x is None else f"{x:.3g}"
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
-    return v
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return v
-
-
 def pybullet_film(surface: Surface, spray: SprayConfig, part, culled_film_m, culled_time_s: float, culled_rays: int,
                   solver: DepositionSolver, solver_setup_s: float, budget_s: float, threads: int,
                   chunk: int = 10) -> dict:
@@ -285,11 +253,11 @@ def main(argv=None) -> int:
     ap.add_argument("--plan-resolution", type=positive_length, default=0.03,
                     help="edge length of the coarse focus mesh the planner runs on (default 0.03)")
     ap.add_argument("--sweep", action="store_true", help="use the generated sweep even when the planner exists")
-    ap.add_argument("--stretch-steps", type=_positive_int, default=120,
+    ap.add_argument("--stretch-steps", type=int_at_least(1), default=120,
                     help="sub-steps of the stretch evaluated culled, dense and the PyBullet way (default 120)")
-    ap.add_argument("--pybullet-budget-s", type=_positive_float, default=60.0, metavar="S",
+    ap.add_argument("--pybullet-budget-s", type=positive_number, default=60.0, metavar="S",
                     help="stop the PyBullet way after this many seconds and compare on the steps done (default 60)")
-    ap.add_argument("--pybullet-threads", type=_non_negative_int, default=0, metavar="T",
+    ap.add_argument("--pybullet-threads", type=int_at_least(0), default=0, metavar="T",
                     help="rayTestBatch numThreads (default 0: Bullet decides; 1 = one core)")
     args = ap.parse_args(argv)
 

@@ -284,7 +284,10 @@ class FilmSpeeds:
             raised += float(np.sum(np.diff(e.point_s) * (up[1:] | up[:-1])))
             if p.closed:
                 d, fl = d[:-1], fl[:-1]
-            flow = fl if p.flow is None else np.asarray(p.flow, dtype=np.float64) * fl
+            base = np.ones(len(fl)) if p.flow is None else np.asarray(p.flow, dtype=np.float64)
+            # the raise is capped per coefficient from the flows of its poses (segment means); at a point
+            # where the pass's own flow changes the product can pass the cap: never spray above it
+            flow = np.minimum(base * fl, np.maximum(self.max_flow_fraction, base))
             out.append(replace(p, speed_scale=1.0 / d, flow=None if np.all(flow == 1.0) else flow))
         context.report[self.name] = self._record(sol, A, t, smp, hi, out, acc, rounds, infl.pairs, n, bell_speed,
                                                  iterations)

@@ -63,6 +63,7 @@ Example
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Any, Mapping, Sequence
@@ -338,25 +339,12 @@ class FreeEdgeExtension:
 
     def _flow_table(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(deltas (q,), offsets (q,), flows (q, 2), worst 1D deviation (q,))`` on a grid of
-        outermost-pass positions 0 .. 0.6 spacing inside the edge: ``edge_film.along_placement`` of the
-        spray model, or ``along_flows`` at the fixed ``along_m`` (cached per modifier)."""
-        key = "_along_table"
-        if getattr(self, key, None) is None:
-            from ...paint.edge_film import along_flows, along_placement, strip_deviation
-            from ...paint.spray_profiles import SprayConfig
+        outermost-pass positions 0 .. 0.6 spacing inside the edge (``along_table``)."""
+        from ...paint.spray_profiles import SprayConfig
 
-            spray = context.spray if context.spray is not None else SprayConfig()
-            prof = spray.make_profile()
-            deltas = np.linspace(0.0, 0.6 * self.spacing_m, 13)
-            if self.along_m is None:
-                offsets, flows, dev = along_placement(prof, self.spacing_m, deltas, self.along_deviation)
-            else:
-                offsets = np.full(len(deltas), float(self.along_m))
-                flows = along_flows(prof, self.spacing_m, self.along_m, deltas)
-                dev = np.array([strip_deviation(prof, self.spacing_m, self.along_m, dd, ww)
-                                for dd, ww in zip(deltas, flows)])
-            object.__setattr__(self, key, (deltas, offsets, flows, dev))
-        return getattr(self, key)
+        spray = context.spray if context.spray is not None else SprayConfig()
+        return along_table(spray, float(self.spacing_m), None if self.along_m is None else float(self.along_m),
+                           float(self.along_deviation))
 
     def _inner_range(self, q: Pass) -> tuple[int, int]:
         """Index range of the pass's points inside its cell (before its extensions)."""
@@ -374,3 +362,27 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     dm = np.diff(m.astype(np.int8))
     starts, ends = np.flatnonzero(dm == 1), np.flatnonzero(dm == -1)
     return [(int(a), int(b)) for a, b in zip(starts, ends) if b - a >= 2]
+
+
+@functools.lru_cache(maxsize=32)
+def along_table(spray, spacing_m: float, along_m: float | None,
+                along_deviation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(deltas (13,), offsets (13,) m, flows (13, 2), worst 1D deviation (13,))`` for outermost passes
+    0 .. 0.6 ``spacing_m`` inside a free edge: ``edge_film.along_placement`` of the spray model
+    (``spray``, a ``SprayConfig``) for ``along_m`` None, else ``along_flows`` at that fixed offset.
+    Cached by its arguments (every plan of one configuration asks for the same table); the arrays are
+    read-only."""
+    from ...paint.edge_film import along_flows, along_placement, strip_deviation
+
+    prof = spray.make_profile()
+    deltas = np.linspace(0.0, 0.6 * spacing_m, 13)
+    if along_m is None:
+        offsets, flows, dev = along_placement(prof, spacing_m, deltas, along_deviation)
+    else:
+        offsets = np.full(len(deltas), along_m)
+        flows = along_flows(prof, spacing_m, along_m, deltas)
+        dev = np.array([strip_deviation(prof, spacing_m, along_m, d, w) for d, w in zip(deltas, flows)])
+    out = (deltas, offsets, flows, dev)
+    for a in out:
+        a.setflags(write=False)
+    return out

@@ -65,6 +65,21 @@ def test_the_speeds_stay_in_the_range_and_under_the_acceleration_limit(plate_pla
     assert np.percentile(a, 99.5) <= cfg.max_tcp_acceleration_m_s2 * 1.05, np.percentile(a, [50, 99, 100])
 
 
+def test_no_pass_sprays_above_the_nominal_flow():
+    """The free edges lower the flows of the passes along the long edges of a plate and the film speeds
+    give some flow back (film_max_flow_fraction = 1): nowhere above the nominal flow, also at the points
+    where a pass's own flow changes (the raise is capped per coefficient from its poses' mean flows)."""
+    from autoseg_sim.planning.path_stage import single_cell_segmentation
+
+    V, F = plane(0.9, 0.6, edge_length=0.02)
+    s = Surface(V, F)
+    r = plan(s, single_cell_segmentation(s, height=V[:, 1]), PlanConfig())
+    assert r.modifiers["film_speeds"]["flow_raised_length_m"] > 0
+    flows = np.concatenate([p.flow for p in r.passes if p.flow is not None])
+    assert flows.min() < 0.95 and flows.max() <= 1.0 + 1e-12
+    assert r.trajectory.flow_scale.max() <= 1.0 + 1e-12
+
+
 def test_a_uniform_film_is_left_unchanged():
     """Parallel passes at the uniform spacing over a 2.4 x 2.4 m plane, paint target the middle 1.2 x 1.2 m:
     the film there is already uniform, so the speeds stay put and the film moves by under 1 %."""

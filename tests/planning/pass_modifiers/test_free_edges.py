@@ -52,3 +52,28 @@ def test_the_film_within_1cm_of_every_edge_is_in_spec_only_with_the_edge_treatme
     # without it the edges get about half the film
     for band in (crossing, along):
         assert t0[band].mean() < 0.75
+
+
+@pytest.mark.parametrize("delta", [0.003, 0.02, 0.0377])
+def test_the_pass_along_an_edge_lies_as_far_past_it_as_the_placement_says(delta):
+    """Passes along the long side of a plate, the outermost ``delta`` inside the edge y = 0: the pass
+    added past that edge lies at along_table's offset for that distance (4.75 cm for a pass on the edge,
+    3 cm half a spacing inside), with its flows."""
+    from autoseg_sim.paint.spray_profiles import SprayConfig
+    from autoseg_sim.planning.offset_passes import PassExtractor
+    from autoseg_sim.planning.pass_modifiers import PassContext
+    from autoseg_sim.planning.pass_modifiers.free_edges import FreeEdgeExtension, along_table
+
+    s = Surface(*plane(0.6, 0.4, edge_length=0.02))
+    spacing = 0.0755
+    levels = delta + spacing * np.arange(4)
+    ps = [p.with_cell(0) for p in PassExtractor(s, 0.015).passes(s.vertices[:, 1], levels)]
+    ctx = PassContext(s, s, np.zeros(s.n_faces, np.int64), {"sample_step_m": 0.015}, SprayConfig())
+    out = FreeEdgeExtension(spacing_m=spacing, step_m=0.015).modify(ps, ctx)
+    edge = [p for p in out if p.edge and p.points[:, 1].mean() < 0]
+    assert len(edge) == 1
+    deltas, offsets, flows, _ = along_table(SprayConfig(), spacing, None, 0.09)
+    mid = np.abs(edge[0].points[:, 0] - 0.3) < 0.2
+    assert -edge[0].points[mid, 1].mean() == pytest.approx(np.interp(delta, deltas, offsets), abs=2e-3)
+    assert np.median(edge[0].flow[mid]) == pytest.approx(np.interp(delta, deltas, flows[:, 0]), abs=0.02)
+    assert ctx.report["free_edges"]["along_offsets_m"] == [offsets.min(), offsets.max()]
