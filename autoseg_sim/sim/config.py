@@ -105,6 +105,21 @@ class RobotConfig(ConfigTable):
     split_cells: bool = field(default=True, metadata={
         "doc": "a cell that neither robot reaches whole may be split between the two, where the other robot "
                "reaches spraying waypoints the first does not"})
+    split_at_midplane: bool = field(default=False, metadata={
+        "doc": "two robots paint a cell that lies across the booth (each has at least midplane_min_share of its "
+               "sprayed waypoints on its side of the plane halfway between the rails) in halves, each its "
+               "near side, instead of one robot reaching across the body (sim.midplane_split); where the "
+               "robots would then touch each other the cells are also tried whole and the replay with fewer "
+               "colliding samples kept.  Off by default: on focus it shortens the cycle (518 -> 460 s) and "
+               "holds more passes (flow-scaled share 0.50 -> 0.30) at the same film, but on sphere_cap "
+               "(resolution 0.03) the film cv goes 0.046 -> 0.12"})
+    midplane_band_m: float = field(default=0.05, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m",
+        "doc": "dead band about the midplane: a waypoint less than this past it stays with the robot before it, "
+               "so a pass running along the plane is not handed back and forth"})
+    midplane_min_share: float = field(default=0.15, metadata={
+        "gt": 0.0, "max": 0.5, "doc": "a cell is painted in halves when each robot has at least this share of "
+                                     "its sprayed waypoints on its side"})
     max_reported: int = field(default=50, metadata={
         "min": 0, "max": 100000, "doc": "how many unreachable waypoints and collision events the report lists"})
 

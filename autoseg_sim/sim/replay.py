@@ -22,7 +22,11 @@
    the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
    whole is split between the two, waypoint by waypoint, when the other robot
-   reaches spraying waypoints the first does not (reported in ``split_cells``).  A link between blocks of
+   reaches spraying waypoints the first does not (reported in ``split_cells``).  With
+   ``split_at_midplane`` a cell across the booth is painted in halves instead, each robot its
+   side of the plane between the rails (``midplane_split``; the other robot takes what one does
+   not reach, and the robot taking over a pass also paints from the other's last waypoint, so
+   nothing of the pass is lost; also in ``split_cells``, and in ``midplane_cells``).  A link between blocks of
    one robot is flown by that robot (IK from the end of the previous block);
    a link between blocks of different robots is flown by neither (its
    waypoints are "unassigned", spray off, and counted).
@@ -85,6 +89,7 @@ from ..trajectory import Trajectory
 from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
+from .midplane_split import handover_copies, midplane_labels
 from .schedule import START, Schedule, held_timeline, sample_times, schedule_apart
 from .time_scaling import TimeScaling, time_scale, time_scale_passes
 
@@ -101,6 +106,9 @@ COLLISION_ROLLS = (math.pi, math.pi / 2, -math.pi / 2)
 #: Carriage shifts along the rail (m) tried, in order, when no roll frees a colliding pose: the arm
 #: then reaches the same spray pose from further along the car.
 COLLISION_RAIL_SHIFTS_M = (0.4, -0.4, 0.8, -0.8)
+#: Planned index offset of a hand-over copy (``midplane_split``): the robot taking over a pass paints
+#: from the last waypoint of the other, as a state just after it (not an executed planned waypoint).
+HANDOVER_EPS = 1e-6
 #: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
 #: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
 JUMP_RAD = 0.2
@@ -481,6 +489,69 @@ class Replayer:
         return ends[0], ends[1]
 
     # ------------------------------------------------------------ solving
+    def _midplane_cells(self, traj: Trajectory, owner: np.ndarray, cells) -> dict:
+        """The cells painted in halves (``midplane_split``; config ``split_at_midplane``).
+
+        Returns ``{cell: (members, labels)}`` for every cell with at least ``midplane_min_share``
+        of its sprayed waypoints on each robot's side: ``members`` its waypoints (turns included)
+        in order, ``labels`` the robot index of each (``midplane_split.midplane_labels``).
+        """
+        cfg = self.config
+        out = {}
+        for c in cells:
+            members = np.flatnonzero(owner == c)
+            sprayed = traj.spray_on[members]
+            if len(members) < 2 or not sprayed.any():
+                continue
+            P = traj.positions[members]
+            d = np.stack([_point_segment_distance(P, *self._turret_segments[r.index]) for r in self.booth.robots])
+            lab = midplane_labels(d, cfg.midplane_band_m)
+            share = np.bincount(lab[sprayed], minlength=2) / sprayed.sum()
+            if share.min() >= cfg.midplane_min_share:
+                out[c] = (members, lab)
+        return out
+
+    def _solve_halves(self, traj: Trajectory, members: np.ndarray, lab: np.ndarray, seg_spray: np.ndarray,
+                      sols: list[dict[int, IKSolution]], good: np.ndarray):
+        """IK of a cell painted in halves: each robot its side, then the other robot for the waypoints
+        a robot does not reach without collision (when the other does), then the waypoints each
+        robot taking over a pass also paints from (``midplane_split.handover_copies``).
+
+        Fills ``sols`` and ``good`` in place; returns the final labels and the hand-overs
+        ``[(waypoint, robot taking over)]``.
+        """
+        cfg = self.config
+        robots = self.booth.robots
+        check = cfg.check_collisions
+        lab = lab.copy()
+        for k, r in enumerate(robots):
+            own = members[lab == k]
+            self.booth.park_all()
+            free: dict[int, bool] = {}
+            s = self._solve_run(r, traj, own.tolist(), None, free if check else None)
+            sols[k].update(s)
+            good[k, own] = [free.get(int(i), True) and s[int(i)].reached for i in own]
+        for k, r in enumerate(robots):  # the other robot where one fails
+            o = 1 - k
+            bad = members[(lab == k) & ~good[k, members]]
+            if len(bad) == 0:
+                continue
+            self.booth.park_all()
+            free = {}
+            s = self._solve_run(robots[o], traj, bad.tolist(), None, free if check else None)
+            take = np.array([free.get(int(i), True) and s[int(i)].reached for i in bad], bool)
+            for i in bad[take]:
+                sols[o][int(i)] = s[int(i)]
+            good[o, bad[take]] = True
+            lab[np.isin(members, bad[take])] = o
+        seg = seg_spray[members[:-1]] & (np.diff(members) == 1)
+        hand = [(int(members[j]), int(lab[j + 1])) for j in handover_copies(lab, seg, traj.pass_id[members])]
+        for i, taker in hand:  # seeded from the taker's own next waypoint: continuous with it
+            nxt = sols[taker].get(i + 1)
+            s = self._solve_run(robots[taker], traj, [i], nxt.q if nxt is not None and nxt.reached else None)
+            sols[taker][i] = s[i]
+        return lab, hand
+
     def _solve_run(self, robot: SimRobot, traj: Trajectory, indices, seed: np.ndarray | None,
                    free: dict[int, bool] | None = None) -> dict[int, IKSolution]:
         """Seeded IK over ``indices`` in the given order; a hopeless target skips IK.
@@ -565,9 +636,33 @@ class Replayer:
 
     # ------------------------------------------------------------ the run
     def run(self, trajectory: Trajectory) -> ReplayResult:
-        """Replay ``trajectory`` (a planned ``Trajectory``) in the booth."""
+        """Replay ``trajectory`` (a planned ``Trajectory``) in the booth.
+
+        With ``split_at_midplane``, cells across the booth are painted in halves (module doc,
+        step 2); where the robots would then still touch each other after the schedule, the
+        replay with each cell given whole is made too and the one with fewer colliding samples
+        kept (ties: the halves).  ``report["midplane"]`` says which, and why.
+        """
         if not isinstance(trajectory, Trajectory):
             raise InputError(f"replay needs a Trajectory, got {type(trajectory).__name__}")
+        res = self._run(trajectory, self.config.split_at_midplane)
+        halved = res.report.get("midplane_cells", [])
+        if not halved or res.report["collisions_robot"] == 0:
+            res.report["midplane"] = {"cells": halved, "used": bool(halved), "whole_cells_collisions": None}
+            return res
+        whole = self._run(trajectory, False)
+        keep_whole = whole.report["collisions"] < res.report["collisions"]
+        out = whole if keep_whole else res
+        out.report["midplane"] = {
+            "cells": halved, "used": not keep_whole,
+            "halves_collisions": int(res.report["collisions"]), "whole_cells_collisions": int(whole.report["collisions"]),
+            "why": ("in halves the robots touched each other after the schedule; given whole fewer samples collide"
+                    if keep_whole else "in halves the robots touched each other after the schedule, but given "
+                                       "whole no fewer samples are free")}
+        return out
+
+    def _run(self, trajectory: Trajectory, split_at_midplane: bool) -> ReplayResult:
+        """One replay (``run``), cells across the booth in halves or not."""
         cfg = self.config
         booth = self.booth
         robots = booth.robots
@@ -591,7 +686,18 @@ class Replayer:
         good = np.zeros((len(robots), n), bool)
         cells = sorted({c for _, _, c in blocks})
         tried: dict[int, set[int]] = {}
+        halves = self._midplane_cells(traj, owner, cells) \
+            if split_at_midplane and len(robots) == 2 and block_cell_label is None else {}
+        copies: list[list[int]] = [[] for _ in robots]  # waypoints a robot also paints to (hand-overs)
+        for c, (members, lab) in list(halves.items()):
+            lab, hand = self._solve_halves(traj, members, lab, seg_spray, sols, good)
+            halves[c] = (members, lab)
+            for i, taker in hand:
+                copies[taker].append(i)
+            tried[c] = {0, 1}
         for c in cells:
+            if c in halves:
+                continue
             members = np.flatnonzero(owner == c)
             relevant = members[traj.spray_on[members]]
             if len(relevant) == 0:
@@ -619,6 +725,15 @@ class Replayer:
         split_cells: list[int] = []
         cell_scores: dict[int, dict[str, float]] = {}
         for c in cells:
+            if c in halves:  # each robot its side of the booth
+                members, lab = halves[c]
+                robot_of[members] = lab
+                sprayed = traj.spray_on[members]
+                cell_scores[c] = {r.name: float(good[r.index, members[sprayed & (lab == r.index)]].mean())
+                                  for r in robots}
+                split_cells.append(c)
+                assignment[c] = "split"
+                continue
             members = np.flatnonzero(owner == c)
             relevant = members[traj.spray_on[members]]
             if len(relevant) == 0:
@@ -674,8 +789,12 @@ class Replayer:
         inserted = untracked = 0
         for r in robots:
             idx = np.flatnonzero(robot_of == r.index)
-            seq = [_State(float(i), float(traj.time_s[i]), traj.world_from_tool[i], sols[r.index][i],
-                          bool(traj.spray_on[i]), int(traj.cell_id[i]), int(traj.pass_id[i])) for i in idx]
+            # a hand-over copy sorts just after the waypoint it copies (the other robot's), so the
+            # reached trajectory runs ... i (one robot), i (the other, spray break between), i+1 ...
+            pidx = sorted([float(i) for i in idx] + [i + HANDOVER_EPS for i in copies[r.index]])
+            seq = [_State(p_, float(traj.time_s[int(p_)]), traj.world_from_tool[int(p_)], sols[r.index][int(p_)],
+                          bool(traj.spray_on[int(p_)]), int(traj.cell_id[int(p_)]), int(traj.pass_id[int(p_)]))
+                   for p_ in pidx]
             if cfg.interpolation_check and len(seq) > 1:
                 seq, ins, unt, emax = self._subdivide(r, traj, seq, seg_spray)
                 inserted += ins
@@ -715,6 +834,7 @@ class Replayer:
         report["untracked_segments"] = int(untracked)
         report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(asm.breaks)
+        report["midplane_cells"] = sorted(int(c) for c in halves)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report, **result_arrays)
 

@@ -239,7 +239,9 @@ def test_booth_gives_each_side_to_its_robot():
 
 def test_cell_on_both_sides_is_split_between_the_robots():
     # one cell with a pass on each side of a 1.8 m body: no single robot reaches it whole
-    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4, check_collisions=False)
+    # (by reach: without the split at the midplane, which would give each robot its side anyway)
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4, check_collisions=False,
+                      split_at_midplane=False)
     with Replayer(None, cfg) as rp:
         res = rp.run(_traj([_side_cell(+1, 0), _side_cell(-1, 0)]))
     rep = res.report
@@ -251,6 +253,53 @@ def test_cell_on_both_sides_is_split_between_the_robots():
     seg = res.reached.segment_spray
     assert np.all(r[:-1][seg] == r[1:][seg]) and np.all(r[:-1][seg] >= 0)
     assert rep["spray_breaks"] >= 1
+
+
+def _roof_cell(n_pass=4, half_width=0.6, z=1.5, step=0.025, speed=0.6) -> Trajectory:
+    """A boustrophedon over a horizontal plate across the booth (passes along y, bell pointing down
+    0.2 m above z), turns of half a spacing beyond the ends: one cell, pass ids 0.."""
+    P, S, K = [], [], []
+    ys = np.linspace(-half_width, half_width, int(round(2 * half_width / step)) + 1)
+    for k in range(n_pass):
+        y = ys if k % 2 == 0 else ys[::-1]
+        P.append(np.c_[np.full(len(y), 0.1 * k), y, np.full(len(y), z)]), S.append(np.ones(len(y), bool))
+        K.append(np.full(len(y), k))
+        if k < n_pass - 1:
+            P.append([[0.1 * k + 0.05, y[-1] + 0.05 * np.sign(y[-1]), z]]), S.append([False]), K.append([-1])
+    P, S, K = np.concatenate(P), np.concatenate(S), np.concatenate(K)
+    t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1) / speed)]
+    C = np.where(K >= 0, 0, -1)
+    return Trajectory(t, _poses(P, [[0, 0, -1]] * len(P)), S, C, K)
+
+
+def test_cell_across_the_booth_is_painted_in_halves():
+    # both robots reach the whole plate (rails 1.6 m from its centre line); each paints its own side
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False,
+                      split_at_midplane=True)
+    traj = _roof_cell()
+    with Replayer(None, cfg) as rp:
+        res = rp.run(traj)
+    rep = res.report
+    assert rep["split_cells"] == [0] and rep["assignment"] == {"0": "split"}
+    assert rep["unreachable"] == 0 and rep["cell_scores"]["0"] == {"left": 1.0, "right": 1.0}
+    left, right = res.tracks
+    y = traj.positions[:, 1]
+    band = cfg.midplane_band_m
+    for tr, sign in ((left, 1.0), (right, -1.0)):  # left rail at +y: it paints y > -band, right y < band
+        own = tr.planned_index[tr.planned_index == np.floor(tr.planned_index)].astype(int)
+        assert np.all(sign * y[own] > -band - 1e-9)
+    # every planned sprayed segment is painted, once, at its planned dwell: nothing lost at the
+    # hand-overs (the robot that takes over paints from the other's last waypoint)
+    assert rep["speed_held_fraction"] == pytest.approx(1.0, abs=1e-9)
+    dwell = (lambda tr: float((np.diff(tr.time_s) * tr.segment_flow_scale)[tr.segment_spray].sum()))  # noqa: E731
+    assert dwell(res.reached) == pytest.approx(dwell(traj), rel=1e-6)  # one lost segment would be 2 %
+    # each pass crosses the midplane once: one hand-over (a spray break) per pass
+    assert rep["spray_breaks"] == 4
+    # shared work: the cycle is well under the one-robot time
+    with Replayer(None, dataclasses.replace(cfg, split_at_midplane=False)) as rp:
+        one = rp.run(traj).report
+    assert one["split_cells"] == [] and one["unreachable"] == 0
+    assert rep["cycle_time_s"] < 0.75 * one["cycle_time_s"]
 
 
 def test_joints_arrays_shapes_and_limits(free):
