@@ -161,6 +161,34 @@ def _pair_rate_terms(C, A, X, N, si, vi, s0):
     return keep[:j], r[:j], g[:j]
 
 
+@numba.njit(cache=True)
+def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad):  # pragma: no cover - compiled
+    """``ConeIndex._keep`` for the pairs (``node[i]``, bell ``step[i]``) in one loop, without the
+    temporary arrays (the culling of the spray footprint took 40 % of a film on a 140k-face
+    car body in NumPy form): (n,) bool, a node may hold points in the cone."""
+    n = len(node)
+    out = np.empty(n, np.bool_)
+    for i in range(n):
+        k = node[i]
+        j = step[i]
+        wx = centers[k, 0] - c[j, 0]
+        wy = centers[k, 1] - c[j, 1]
+        wz = centers[k, 2] - c[j, 2]
+        dist = math.sqrt(wx * wx + wy * wy + wz * wz)
+        r = radii[k]
+        if dist <= r:
+            out[i] = True
+            continue
+        phi = math.asin(min(r / dist, 1.0))
+        cb = min(max((wx * a[j, 0] + wy * a[j, 1] + wz * a[j, 2]) / dist, -1.0), 1.0)
+        if math.acos(cb) - phi > half_angle_rad + _ANGLE_MARGIN:
+            out[i] = False
+            continue
+        cm = min(max((wx * axes[k, 0] + wy * axes[k, 1] + wz * axes[k, 2]) / dist, -1.0), 1.0)
+        out[i] = not (spread[k] + math.acos(cm) + phi < 0.5 * math.pi - _ANGLE_MARGIN)
+    return out
+
+
 def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For ranges ``[starts[i], starts[i] + counts[i])``: (owner i of each element, element)."""
     total = int(counts.sum())
@@ -281,6 +309,8 @@ class ConeIndex:
 
     @staticmethod
     def _keep(lv, node, c, a, half_angle_rad):
+        """Nodes ``node`` that may hold points in the spray cones of bells ``c`` along ``a`` (the
+        reference; ``leaf_hits`` runs the same test fused, ``_keep_fused``)."""
         w = lv["centers"][node] - c
         dist = np.sqrt(np.einsum("ij,ij->i", w, w))
         r = lv["radii"][node]
@@ -308,7 +338,8 @@ class ConeIndex:
         node = np.tile(np.arange(k), len(c))
         for li in range(len(self.levels) - 1, -1, -1):
             lv = self.levels[li]
-            keep = self._keep(lv, node, c[step], a[step], half_angle_rad)
+            keep = _keep_fused(lv["centers"], lv["radii"], lv["axes"], lv["spread"], node, step, c, a,
+                               float(half_angle_rad))
             step, node = step[keep], node[keep]
             if li == 0:
                 break

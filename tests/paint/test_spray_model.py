@@ -104,6 +104,28 @@ def test_cone_index_never_drops_a_point_with_paint():
     assert kept < 0.5 * 40 * len(X)  # and it does cull
 
 
+def test_fused_cone_test_keeps_what_the_reference_keeps():
+    from autoseg_sim.paint.spray_model import _keep_fused
+
+    rng = np.random.default_rng(11)
+    X = rng.uniform(-1, 1, (5000, 3))
+    N = rng.normal(size=(5000, 3))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    idx = ConeIndex(X, N, 0.05, top_nodes=8)
+    C = rng.uniform(-1.2, 1.2, (25, 3))
+    A = rng.normal(size=(25, 3))
+    A /= np.linalg.norm(A, axis=1, keepdims=True)
+    for lv in idx.levels:  # every node against every bell, some of them inside a bounding sphere
+        m = len(lv["centers"])
+        node = np.tile(np.arange(m), len(C))
+        step = np.repeat(np.arange(len(C)), m)
+        ref = ConeIndex._keep(lv, node, C[step], A[step], 0.4)
+        got = _keep_fused(lv["centers"], lv["radii"], lv["axes"], lv["spread"], node, step, C, A, 0.4)
+        assert np.array_equal(got, ref)
+        if lv is idx.levels[0]:  # the leaves: some in a cone, most not
+            assert 0 < ref.sum() < 0.5 * len(ref)
+
+
 def test_compiled_pair_terms_give_the_rate_of_film_rate_m_s():
     from autoseg_sim.paint.spray_model import pair_rate_terms
 
