@@ -105,14 +105,12 @@ class RobotConfig(ConfigTable):
     split_cells: bool = field(default=True, metadata={
         "doc": "a cell that neither robot reaches whole may be split between the two, where the other robot "
                "reaches spraying waypoints the first does not"})
-    split_at_midplane: bool = field(default=False, metadata={
+    split_at_midplane: bool = field(default=True, metadata={
         "doc": "two robots paint a cell that lies across the booth (each has at least midplane_min_share of its "
                "sprayed waypoints on its side of the plane halfway between the rails) in halves, each its "
-               "near side, instead of one robot reaching across the body (sim.midplane_split); where the "
-               "robots would then touch each other the cells are also tried whole and the replay with fewer "
-               "colliding samples kept.  Off by default: on focus it shortens the cycle (518 -> 460 s) and "
-               "holds more passes (flow-scaled share 0.50 -> 0.30) at the same film, but on sphere_cap "
-               "(resolution 0.03) the film cv goes 0.046 -> 0.12"})
+               "near side, instead of one robot reaching across the body (sim.midplane_split); where that "
+               "replay is not free of collisions, every cell is given whole instead (score.json "
+               "robot.midplane says which)"})
     midplane_band_m: float = field(default=0.05, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "dead band about the midplane: a waypoint less than this past it stays with the robot before it, "

@@ -639,27 +639,26 @@ class Replayer:
         """Replay ``trajectory`` (a planned ``Trajectory``) in the booth.
 
         With ``split_at_midplane``, cells across the booth are painted in halves (module doc,
-        step 2); where the robots would then still touch each other after the schedule, the
-        replay with each cell given whole is made too and the one with fewer colliding samples
-        kept (ties: the halves).  ``report["midplane"]`` says which, and why.
+        step 2) when that replay is free of collisions: where a robot would touch the other after
+        the schedule (their arms reach over the same part at once, as over a small dome) or the body
+        (on the joint moves between the halves of different cells), the replay with every cell given
+        whole is made and kept instead.
+        ``report["midplane"]`` says which, and why.
         """
         if not isinstance(trajectory, Trajectory):
             raise InputError(f"replay needs a Trajectory, got {type(trajectory).__name__}")
         res = self._run(trajectory, self.config.split_at_midplane)
         halved = res.report.get("midplane_cells", [])
-        if not halved or res.report["collisions_robot"] == 0:
-            res.report["midplane"] = {"cells": halved, "used": bool(halved), "whole_cells_collisions": None}
+        if not halved or res.report["collisions"] == 0:
+            res.report["midplane"] = {"cells": halved, "used": bool(halved), "why": None}
             return res
         whole = self._run(trajectory, False)
-        keep_whole = whole.report["collisions"] < res.report["collisions"]
-        out = whole if keep_whole else res
-        out.report["midplane"] = {
-            "cells": halved, "used": not keep_whole,
-            "halves_collisions": int(res.report["collisions"]), "whole_cells_collisions": int(whole.report["collisions"]),
-            "why": ("in halves the robots touched each other after the schedule; given whole fewer samples collide"
-                    if keep_whole else "in halves the robots touched each other after the schedule, but given "
-                                       "whole no fewer samples are free")}
-        return out
+        whole.report["midplane"] = {
+            "cells": halved, "used": False,
+            "why": f"in halves {res.report['collisions']} samples came within the margin (robot against robot "
+                   f"{res.report['collisions_robot']}, against the body {res.report['collisions_body']}): "
+                   f"every cell given whole"}
+        return whole
 
     def _run(self, trajectory: Trajectory, split_at_midplane: bool) -> ReplayResult:
         """One replay (``run``), cells across the booth in halves or not."""

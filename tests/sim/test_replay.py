@@ -302,6 +302,31 @@ def test_cell_across_the_booth_is_painted_in_halves():
     assert rep["cycle_time_s"] < 0.75 * one["cycle_time_s"]
 
 
+def test_halves_where_the_robots_touch_give_way_to_whole_cells(monkeypatch):
+    # the choice of run(): the halves are kept only when their replay is free of collisions
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False)
+    traj = _roof_cell(n_pass=2)
+    with Replayer(None, cfg) as rp:
+        real = rp._run
+        calls = []
+
+        def fake(trajectory, split_at_midplane, contact):
+            res = real(trajectory, split_at_midplane)
+            calls.append(split_at_midplane)
+            if split_at_midplane:
+                res.report["collisions_robot"] = res.report["collisions"] = contact
+            return res
+
+        monkeypatch.setattr(rp, "_run", lambda t, s: fake(t, s, 0))
+        rep = rp.run(traj).report
+        assert calls == [True] and rep["midplane"]["used"] and rep["split_cells"] == [0]
+        calls.clear()
+        monkeypatch.setattr(rp, "_run", lambda t, s: fake(t, s, 3))
+        rep = rp.run(traj).report
+        assert calls == [True, False] and not rep["midplane"]["used"] and rep["midplane"]["cells"] == [0]
+        assert rep["split_cells"] == [] and "3 samples" in rep["midplane"]["why"]
+
+
 def test_joints_arrays_shapes_and_limits(free):
     res = free.run(_line([-0.3, RAIL_Y + 2.0, 1.0], [0.3, RAIL_Y + 2.0, 1.0], [0, 1, 0], 7, 0.5))
     J = res.joints_arrays()
