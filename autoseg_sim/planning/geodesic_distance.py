@@ -46,6 +46,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ..arrayops import row_norms
 from ..errors import InputError, StageError
 from ..geometry.surface import Surface
 
@@ -179,13 +180,13 @@ def refine_distance(vertices, faces, distance, fixed, *, max_updates_per_vertex:
         return d, 0
     A, B, C = V[a], V[b], V[c]
     e = B - A
-    L = np.linalg.norm(e, axis=1)
+    L = row_norms(e)
     u = e / np.maximum(L, 1e-300)[:, None]
     w = C - A
     cx = np.einsum("ij,ij->i", w, u)
-    cy = np.linalg.norm(w - cx[:, None] * u, axis=1)
-    lac = np.linalg.norm(w, axis=1)
-    lbc = np.linalg.norm(C - B, axis=1)
+    cy = row_norms(w - cx[:, None] * u)
+    lac = row_norms(w)
+    lbc = row_norms(C - B)
     good = (L > 0) & (cy > 1e-12 * np.maximum(L, 1e-300))
     finite = np.isfinite(d)
     scale = float(np.abs(d[finite]).max()) if finite.any() else 1.0
@@ -480,6 +481,35 @@ def _simplify(c: SurfaceCurve) -> SurfaceCurve:
     return SurfaceCurve(c.points[idx], c.kind[idx], c.element[idx], c.param[idx])
 
 
+def _curve_neighbours(curve: SurfaceCurve, adjacency) -> tuple[np.ndarray, np.ndarray]:
+    """(curve point, vertex) pairs, (k,) int64 each: the two ends of an edge point's edge and the
+    neighbours (``adjacency``, CSR) of a vertex point (face points have none).
+
+    >>> import scipy.sparse as sp
+    >>> adj = sp.csr_matrix(np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]]))
+    >>> c = SurfaceCurve(np.zeros((2, 3)), np.array([VERTEX, EDGE], np.int8),
+    ...                  np.array([[0, -1, -1], [1, 2, -1]]), np.zeros((2, 3)))
+    >>> [a.tolist() for a in _curve_neighbours(c, adj)]
+    [[1, 1, 0, 0], [1, 2, 1, 2]]
+    """
+    idx = np.flatnonzero(curve.kind != FACE)
+    edge = curve.kind[idx] == EDGE
+    el = curve.element[idx]
+    on_v = el[~edge, 0]
+    ptr = adjacency.indptr
+    cnt = (ptr[on_v + 1] - ptr[on_v]).astype(np.int64)
+    first = np.repeat(ptr[on_v].astype(np.int64) - (np.cumsum(cnt) - cnt), cnt)
+    nbr = np.asarray(adjacency.indices, dtype=np.int64)[first + np.arange(int(cnt.sum()))]
+    pts = np.concatenate([np.repeat(idx[edge], 2), np.repeat(idx[~edge], cnt)])
+    cand = np.concatenate([el[edge, :2].reshape(-1), nbr])
+    return pts, cand
+
+
+def _dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) row dot products of (k, 3) arrays, summed as ``np.dot`` sums two 3-vectors."""
+    return (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]) + a[:, 2] * b[:, 2]
+
+
 class CurveDistanceSolver:
     """Geodesic distance from curves on one surface (fast marching; set up once, query many times).
 
@@ -504,20 +534,31 @@ class CurveDistanceSolver:
         V = np.ascontiguousarray(surface.vertices)
         F = np.ascontiguousarray(surface.faces)
         self._fmm = pp3d.MeshFastMarchingDistanceSolver(V, F)
-        gc = np.asarray(pp3d.edges(V, F), dtype=np.int64)
-        n = np.int64(surface.n_vertices)
-        key = np.minimum(gc[:, 0], gc[:, 1]) * n + np.maximum(gc[:, 0], gc[:, 1])
-        order = np.argsort(key)
-        self._gc_key = key[order]
-        self._gc_id = order
-        self._gc_first = gc[order, 0]
+        self._gc_edges = None
 
     def _gc_edge(self, a: int, b: int) -> tuple[int, bool]:
+        """geometry-central's id of the edge (a, b), a < b, and whether it runs from a.
+
+        Its edge table (``potpourri3d.edges``) is built on the first call: only a curve given to
+        fast marching as is (no near-field vertices, see ``unsigned_distance``) needs it, and the
+        table costs as much as the solver itself (planning focus at 1.15M faces, cProfile: 3.2 s
+        for the tables of 80 solvers, 2.9 s for the solvers)."""
+        if self._gc_edges is None:
+            import potpourri3d as pp3d
+
+            V = np.ascontiguousarray(self.surface.vertices)
+            F = np.ascontiguousarray(self.surface.faces)
+            gc = np.asarray(pp3d.edges(V, F), dtype=np.int64)
+            n = np.int64(self.surface.n_vertices)
+            key = np.minimum(gc[:, 0], gc[:, 1]) * n + np.maximum(gc[:, 0], gc[:, 1])
+            order = np.argsort(key)
+            self._gc_edges = (key[order], order, gc[order, 0])
+        gc_key, gc_id, gc_first = self._gc_edges
         key = np.int64(a) * np.int64(self.surface.n_vertices) + np.int64(b)
-        j = int(np.searchsorted(self._gc_key, key))
-        if j >= len(self._gc_key) or self._gc_key[j] != key:
+        j = int(np.searchsorted(gc_key, key))
+        if j >= len(gc_key) or gc_key[j] != key:
             raise StageError("path", f"curve edge ({a}, {b}) is not an edge of the surface")
-        return int(self._gc_id[j]), bool(self._gc_first[j] == a)
+        return int(gc_id[j]), bool(gc_first[j] == a)
 
     def _points(self, curve: SurfaceCurve) -> list[tuple[int, list[float]]]:
         out = []
@@ -695,24 +736,15 @@ class CurveDistanceSolver:
         keep = ~cut
         A = sp.csr_matrix((np.ones(int(keep.sum())), (E[keep, 0], E[keep, 1])), shape=(nV, nV))
         ncomp, comp = connected_components(A, directed=False)
-        # local votes from vertices next to the curve
-        votes_v, votes_s = [], []
-        for idx in np.flatnonzero(curve.kind != FACE):
-            el = curve.element[idx]
-            cand = [int(el[0]), int(el[1])] if curve.kind[idx] == EDGE else \
-                s.vertex_adjacency.indices[s.vertex_adjacency.indptr[el[0]]:s.vertex_adjacency.indptr[el[0] + 1]].tolist()
-            p, t = curve.points[idx], tang[idx]
-            for v in cand:
-                if on_curve[v]:
-                    continue
-                side = float(np.dot(V[v] - p, np.cross(N[v], t)))
-                if side != 0:
-                    votes_v.append(v)
-                    votes_s.append(1.0 if side > 0 else -1.0)
-        plus = np.bincount(comp[np.asarray(votes_v, np.int64)], weights=(np.asarray(votes_s) > 0).astype(float),
-                           minlength=ncomp) if votes_v else np.zeros(ncomp)
-        minus = np.bincount(comp[np.asarray(votes_v, np.int64)], weights=(np.asarray(votes_s) < 0).astype(float),
-                            minlength=ncomp) if votes_v else np.zeros(ncomp)
+        # local votes from vertices next to the curve: both ends of an edge point's edge, the
+        # neighbours of a vertex point; each votes for the side of the curve it lies on
+        pts, cand = _curve_neighbours(curve, s.vertex_adjacency)
+        off = ~on_curve[cand]
+        pts, cand = pts[off], cand[off]
+        side = _dot_rows(V[cand] - curve.points[pts], np.cross(N[cand], tang[pts]))
+        votes_v, votes_s = cand[side != 0], side[side != 0]
+        plus = np.bincount(comp[votes_v], weights=(votes_s > 0).astype(float), minlength=ncomp)
+        minus = np.bincount(comp[votes_v], weights=(votes_s < 0).astype(float), minlength=ncomp)
         comp_sign = np.zeros(ncomp)
         clear = (plus + minus > 0) & (np.abs(plus - minus) >= 0.8 * (plus + minus))
         comp_sign[clear] = np.sign(plus - minus)[clear]

@@ -96,6 +96,7 @@ class IsolineExtractor:
             raise InputError("isolines: face indices out of range")
         self._V = V
         self._F = F
+        self._F0, self._F1, self._F2 = (np.ascontiguousarray(F[:, k]) for k in range(3))
         n = np.int64(max(len(V), 1))
         he = np.stack([F, np.roll(F, -1, axis=1)], axis=2).reshape(-1, 2)
         lo = np.minimum(he[:, 0], he[:, 1])
@@ -125,12 +126,14 @@ class IsolineExtractor:
         tol = SNAP * max(float(u.max() - u.min()), 1e-300)
         u = np.where(np.abs(u - level) <= tol, level, u)
         above = u >= level
-        fa = above[F]
-        mixed = np.flatnonzero(fa.any(axis=1) & ~fa.all(axis=1))
+        # faces with corners on both sides (three column gathers: ``any & ~all`` along the rows of
+        # ``above[F]`` took half of this function's time on focus's cells)
+        a0, a1, a2 = above[self._F0], above[self._F1], above[self._F2]
+        mixed = np.flatnonzero((a0 != a1) | (a1 != a2))
         if len(mixed) == 0:
             return []
         Fm = F[mixed]
-        fam = fa[mixed]
+        fam = above[Fm]
         crossed = fam != np.roll(fam, -1, axis=1)  # local edge k (k -> k+1) crossed
         # each mixed face crosses exactly two local edges
         loc = np.argsort(~crossed, axis=1, kind="stable")[:, :2]

@@ -142,6 +142,18 @@ FILL_MAX_TURN_DEG = 5.0
 SMALL_MERGE_COVERAGE_LOSS = 0.01
 
 
+class _PassesOverLimit(Exception):
+    """An unsplit piece planned only to be kept if its passes stay within the limit bends more
+    (``worst``: the largest mean geodesic curvature of its passes, 1/m); raised before its gaps
+    are filled, which cannot change the verdict (``_clipped_pieces`` drops a fill pass at least
+    ``min_pass_length_m`` long over the limit).  Planning focus at 1.15M faces this skips the gap
+    filling of both axes of the one union planned anew in vain (6.0 s for that union before)."""
+
+    def __init__(self, worst: float):
+        super().__init__(f"passes bend {worst:.3f} 1/m")
+        self.worst = float(worst)
+
+
 @dataclass
 class _Piece:
     surface: Surface
@@ -362,6 +374,7 @@ class PathDecomposer:
         self.min_cell_area_m2 = float(min_cell_area_m2)
         #: level-set pieces shorter than this (a corner clipped by a level) are not painted
         self.min_keep_m = 0.25 * self.spacing_m
+        self._solvers: dict[int, tuple[Surface, CurveDistanceSolver]] = {}  # ``_distance_solver``
 
     def parameters(self) -> dict[str, Any]:
         out = {"spacing_m": self.spacing_m, "geodesic_curvature_limit_per_m": self.limit,
@@ -444,6 +457,24 @@ class PathDecomposer:
 
     # ------------------------------------------------------------- per cell
     def _cell(self, piece: _Piece, K_stage: np.ndarray) -> list[_Final]:
+        try:
+            return self._cell_pieces(piece, K_stage)
+        finally:
+            self._solvers.clear()
+
+    def _distance_solver(self, s: Surface) -> CurveDistanceSolver:
+        """The fast-marching solver of piece ``s``, built once while its topological cell is
+        planned: a piece's passes are planned from its start curve, its gaps filled from its
+        boundary and it may be planned again along its principal axes, all on one surface
+        (planning focus at 1.15M faces built 80 solvers for 52 surfaces, 2.9 s, before).  The
+        solvers are let go after each topological cell: kept with their surfaces to the end of
+        the path stage, they raised that plan's peak memory from 2.3 to 3.3 GB."""
+        hit = self._solvers.get(id(s))
+        if hit is None or hit[0] is not s:
+            hit = self._solvers[id(s)] = (s, CurveDistanceSolver(s))
+        return hit[1]
+
+    def _cell_pieces(self, piece: _Piece, K_stage: np.ndarray) -> list[_Final]:
         todo = [piece]
         out: list[_Final] = []
         while todo:
@@ -518,18 +549,16 @@ class PathDecomposer:
         for axis in (1, 0):
             q = _Piece(s, tf, _principal_height(s, axis), g.info.get("topological_cell", -1), 0)
             try:
-                out, rest = self._piece(q, self._K_stage, allow_split=False)
+                out, rest = self._piece(q, self._K_stage, allow_split=False, within_limit=True)
+            except _PassesOverLimit as exc:
+                why.append(f"planned anew along axis {axis} its passes bend {exc.worst:.3f} 1/m > {self.limit:g} 1/m")
+                continue
             except (StageError, InputError) as exc:
                 why.append(f"axis {axis}: {exc}")
                 continue
             if rest or len(out) != 1:
                 continue
             u = out[0]
-            worst = max((abs(p.mean_geodesic_curvature_per_m) for p in u.passes
-                         if p.length_m >= self.min_pass_length_m), default=0.0)
-            if worst > self.limit:
-                why.append(f"planned anew along axis {axis} its passes bend {worst:.3f} 1/m > {self.limit:g} 1/m")
-                continue
             if u.info["band_coverage"] < before - SMALL_MERGE_COVERAGE_LOSS:
                 why.append(f"planned anew along axis {axis} its passes cover {u.info['band_coverage']:.1%}, "
                            f"the two cells {before:.1%}")
@@ -689,7 +718,12 @@ class PathDecomposer:
         in_face = ctx["parent_face"][np.asarray(topo_face)[face_of_v]]
         return transfer_normals(s.vertices, in_face, ctx["surface_in"], ctx["normals_in"])
 
-    def _piece(self, p: _Piece, K_stage: np.ndarray, allow_split: bool):
+    def _piece(self, p: _Piece, K_stage: np.ndarray, allow_split: bool, within_limit: bool = False):
+        """``(finals, rest)``: the piece's kept band as path cells and the pieces left to plan.
+
+        ``within_limit`` (with ``allow_split`` off): the piece is wanted only if its passes stay
+        within the curvature limit; ``_PassesOverLimit`` when they do not.
+        """
         s = p.surface
         K = K_stage[p.topo_face]
         h = p.height
@@ -715,7 +749,7 @@ class PathDecomposer:
                     continue
             if sc is None:
                 raise exc
-        d = CurveDistanceSolver(s).signed_distance(sc.curve, extend_ends=True)
+        d = self._distance_solver(s).signed_distance(sc.curve, extend_ends=True)
         if not np.all(np.isfinite(d)):
             raise StageError(STAGE, "fast marching did not reach every vertex of the cell")
         levels = centred_levels(float(d.min()), float(d.max()), self.spacing_m)
@@ -756,6 +790,11 @@ class PathDecomposer:
         split_lo = float(levels[k_lo] - 0.5 * self.spacing_m) if k_lo > 0 else None
         if split_hi is None and split_lo is None:
             passes = [ps for i in range(n) for ps in (by_level[i] if i in by_level else ex.passes_at(d, float(levels[i])))]
+            if within_limit:
+                worst = max((abs(ps.mean_geodesic_curvature_per_m) for ps in passes
+                             if ps.length_m >= self.min_pass_length_m), default=0.0)
+                if worst > self.limit:
+                    raise _PassesOverLimit(worst)
             info = dict(base_info, split_low_m=None, split_high_m=None,
                         distance_min_m=float(d.min()), distance_max_m=float(d.max()))
             return [self._final(s, p.topo_face, h, d, passes, sc.curve.points, info, ex, piece_height=p.height)], []
@@ -839,10 +878,9 @@ class PathDecomposer:
             dropped = len(passes) - len(keep)
             passes = keep
         regular = len(passes)
-        passes = list(passes) + self._fill_gaps(s, d, passes, ex)
-        passes = sorted(passes, key=lambda ps: (ps.level_m, -ps.length_m))
+        fill, cov = self._fill_gaps(s, d, passes, ex)
+        passes = sorted(list(passes) + fill, key=lambda ps: (ps.level_m, -ps.length_m))
         kappa = [abs(ps.mean_geodesic_curvature_per_m) for ps in passes if ps.length_m >= self.min_pass_length_m]
-        cov = covered_faces(s, passes, self.spacing_m, self.sample_step_m)
         info = dict(info, passes=len(passes), fill_passes=len(passes) - regular, dropped_over_limit=dropped,
                     pass_length_m=float(sum(ps.length_m for ps in passes)),
                     max_abs_mean_geodesic_curvature_per_m=float(max(kappa)) if kappa else 0.0,
@@ -944,8 +982,10 @@ class PathDecomposer:
             out.append(self._clipped_pieces(f, levels, C, ex, d))
         return out
 
-    def _fill_gaps(self, s: Surface, d: np.ndarray, passes: list[Pass], ex: PassExtractor) -> list[Pass]:
-        """Coverage-driven fill passes for the regions of the cell outside every pass's band.
+    def _fill_gaps(self, s: Surface, d: np.ndarray, passes: list[Pass],
+                   ex: PassExtractor) -> tuple[list[Pass], np.ndarray]:
+        """Coverage-driven fill passes for the regions of the cell outside every pass's band, and
+        the faces covered with them (``covered_faces`` of ``passes`` and the fill passes).
 
         Where the cell edge cuts the level sets obliquely, where a cell tapers
         to a tip or a corner is rounded, the regular offsets leave regions
@@ -964,6 +1004,10 @@ class PathDecomposer:
         uncovered or no candidate covers anything new.  Regions are taken
         while the uncovered area left after them would exceed half of
         ``FILL_TRIGGER``, so tiny specks do not each get a pass.
+
+        The coverage is kept from round to round: a face covered stays covered, so after a round
+        only the faces uncovered before it are tested against the new passes (the same faces as
+        testing every face against every pass).
         """
         from scipy.spatial import cKDTree
 
@@ -974,13 +1018,13 @@ class PathDecomposer:
         total = max(float(A.sum()), 1e-300)
         out: list[Pass] = []
         b = None
+        cov = covered_faces(s, passes, self.spacing_m, step)
         for _ in range(FILL_ROUNDS):
-            cov = covered_faces(s, list(passes) + out, self.spacing_m, step)
             unc = np.flatnonzero(~cov)
             if A[unc].sum() <= FILL_TRIGGER * total:
                 break
             if b is None:
-                b = CurveDistanceSolver(s).boundary_distance()
+                b = self._distance_solver(s).boundary_distance()
                 if not np.all(np.isfinite(b)):
                     b = np.full(s.n_vertices, np.nan)
             tree_unc = cKDTree(C[unc])
@@ -1022,10 +1066,11 @@ class PathDecomposer:
                 break
             before = A[unc].sum()
             out.extend(new)
-            after = A[~covered_faces(s, list(passes) + out, self.spacing_m, step)].sum()
+            cov[unc] = covered_faces(s, new, self.spacing_m, step, faces=unc)
+            after = A[~cov].sum()
             if after >= before - 1e-12:
                 break
-        return out
+        return out, cov
 
     # ------------------------------------------------------------- assembly
     def _assemble(self, segmentation: Segmentation, src: StageResult, finals: list[_Final],

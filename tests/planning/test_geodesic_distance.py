@@ -181,3 +181,36 @@ def test_refine_keeps_unreached_vertices_infinite_and_rejects_bad_shapes():
     assert np.abs(d[:len(V)] - np.linalg.norm(V - V[0], axis=1)).max() < 0.02
     with pytest.raises(InputError, match="refine_distance"):
         refine_distance(V, F, rough, fixed)
+
+
+def test_a_solver_queried_in_turn_gives_the_distances_of_fresh_ones():
+    # the path stage asks one solver per piece for the distance from the start curve, then from
+    # the boundary (and again along other directions): no query may leave state behind
+    s = Surface(*hemisphere(0.5, 0.05))
+    f = int(np.argmin(np.linalg.norm(s.face_centroids - [0.0, 0.0, 0.5], axis=1)))
+    curve = _trace(s, f, [1.0, 0.0, 0.0])
+    other = _trace(s, f, [0.0, 1.0, 0.0])
+    solver = CurveDistanceSolver(s)
+    b1 = solver.boundary_distance()
+    d = solver.signed_distance(curve, extend_ends=True)
+    e = solver.signed_distance(other, extend_ends=True)
+    b2 = solver.boundary_distance()
+    assert np.array_equal(d, CurveDistanceSolver(s).signed_distance(curve, extend_ends=True))
+    assert np.array_equal(e, CurveDistanceSolver(s).signed_distance(other, extend_ends=True))
+    assert np.array_equal(b1, CurveDistanceSolver(s).boundary_distance()) and np.array_equal(b1, b2)
+    # and the distance is the one along the sphere from the great circle of the traced geodesic
+    m = np.linalg.svd(curve.points)[2][2]  # normal of its plane (through the centre)
+    exact = 0.5 * np.arcsin(np.clip(np.abs(s.vertices @ m) / 0.5, 0, 1))
+    assert np.abs(np.abs(d) - exact).mean() < 0.005 and np.abs(np.abs(d) - exact).max() < 0.04
+
+
+def test_a_single_edge_point_curve_is_marched_from_its_edge():
+    # a one-point curve goes to fast marching as is (the solver's edge table, built on first use)
+    V, F = plane(1.0, 1.0, edge_length=0.05)
+    s = Surface(V, F)
+    a, b = (int(v) for v in s.edges[len(s.edges) // 2])
+    p = 0.7 * V[a] + 0.3 * V[b]
+    curve = SurfaceCurve(p[None], np.array([EDGE], np.int8), np.array([[a, b, -1]]), np.array([[0.3, 0, 0]]))
+    d = CurveDistanceSolver(s, refine=False).unsigned_distance(curve)
+    r = np.linalg.norm(V - p, axis=1)
+    assert d[np.argmin(r)] < 0.03 and np.abs(d - r).max() < 0.1 * r.max()

@@ -253,3 +253,57 @@ def test_small_side_caps_join_the_middle_or_are_flagged(cap, cap_decompositions)
 def test_small_cell_merge_is_off_by_default(cap_decompositions):
     assert "min_cell_area_m2" not in cap_decompositions[1.0].stage.parameters
     assert not any("small" in c.info for c in cap_decompositions[1.0].stage.cells)
+
+
+def test_a_piece_wanted_within_the_limit_stops_before_its_gaps_are_filled(cap):
+    """``_piece(within_limit=True)`` (a union planned anew, ``_replanned_union``): over the limit
+    it raises with the curvature the finished piece's passes have; within the limit it gives the
+    finished piece itself."""
+    from autoseg_sim.planning.path_stage import _PassesOverLimit, _Piece
+    from autoseg_sim.planning.start_curve import face_gaussian_curvature
+
+    C = cap.face_centroids  # the cap cut obliquely: passes along x bend up to about 2.9 1/m
+    s = cap.submesh(C[:, 2] > 0.1 + 0.4 * np.abs(C[:, 0] + C[:, 1])).surface
+    K = face_gaussian_curvature(s)
+    piece = _Piece(s, np.arange(s.n_faces), s.vertices[:, 0], 0, 0)
+    raised = []
+    for limit in (1.0, 4.0):
+        dec = PathDecomposer(SPACING, limit)
+        (whole,), rest = dec._piece(piece, K, allow_split=False)
+        assert not rest
+        worst = max(abs(p.mean_geodesic_curvature_per_m) for p in whole.passes if p.length_m >= dec.min_pass_length_m)
+        try:
+            (again,), _ = dec._piece(piece, K, allow_split=False, within_limit=True)
+        except _PassesOverLimit as exc:
+            assert worst > limit and exc.worst == worst
+            raised.append(limit)
+            continue
+        assert worst <= limit
+        assert [p.level_m for p in again.passes] == [p.level_m for p in whole.passes] and again.info == whole.info
+    assert raised == [1.0]
+
+
+def test_one_distance_solver_per_piece_while_its_cell_is_planned(cap, monkeypatch):
+    """Each piece's solver is built once (start curve distance, boundary distance, replanning)
+    and none outlives the topological cell's planning; the cells are those of fresh solvers."""
+    from autoseg_sim.planning import path_stage
+
+    built = []
+
+    class Counted(path_stage.CurveDistanceSolver):
+        def __init__(self, surface, *args, **kwargs):
+            built.append(surface)
+            super().__init__(surface, *args, **kwargs)
+
+    seg = single_cell_segmentation(cap, height=cap.vertices[:, 0])
+    with monkeypatch.context() as m:  # a fresh solver for every query
+        m.setattr(PathDecomposer, "_distance_solver", lambda self, s: Counted(s))
+        fresh = PathDecomposer(SPACING, 1.0 / R).decompose(seg)
+    assert len({id(b) for b in built}) < len(built)  # the boundary distance of a piece asks again
+    built.clear()
+    monkeypatch.setattr(path_stage, "CurveDistanceSolver", Counted)
+    dec = PathDecomposer(SPACING, 1.0 / R)
+    out = dec.decompose(seg)
+    assert built and len({id(b) for b in built}) == len(built) and dec._solvers == {}
+    assert [c.info for c in out.stage.cells] == [c.info for c in fresh.stage.cells]
+    assert np.array_equal(out.stage.face_labels, fresh.stage.face_labels)
