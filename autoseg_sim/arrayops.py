@@ -45,8 +45,8 @@ def lex_less(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def row_norms(X: np.ndarray) -> np.ndarray:
     """(k,) Euclidean norms of the rows of ``X`` (k, 3): ``np.linalg.norm(X, axis=1)`` to the bit
-    (the same three squares summed in the same order) from three column products, about nine
-    times faster at a million rows.
+    (the same three squares summed in the same order) from three column products (3M rows on
+    the 2-core development machine: 0.19 s for numpy's, 0.02 s).
 
     Example
     -------
