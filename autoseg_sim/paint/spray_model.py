@@ -163,9 +163,14 @@ def _pair_rate_terms(C, A, X, N, si, vi, s0):
 
 @numba.njit(cache=True)
 def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad):  # pragma: no cover - compiled
-    """``ConeIndex._keep`` for the pairs (``node[i]``, bell ``step[i]``) in one loop, without the
-    temporary arrays (the culling of the spray footprint took 40 % of a film on a 140k-face
-    car body in NumPy form): (n,) bool, a node may hold points in the cone."""
+    """(n,) bool: node ``node[i]`` of a ``ConeIndex`` level may hold points painted by bell ``step[i]``.
+
+    A node (bounding sphere ``centers``, ``radii``; normal cone ``axes``, ``spread``) is kept when the
+    bell is inside its sphere, or when the sphere (seen under the angle ``phi`` from the bell) meets
+    the spray cone (axis ``a[step]``, ``half_angle_rad``) and not every normal in the node faces away
+    from the bell.  One compiled loop over the pairs: in NumPy form, with seven temporaries per tree
+    level, this test took 146 of the 607 s of a profiled hierarchical simulate of a 140k-face car body.
+    """
     n = len(node)
     out = np.empty(n, np.bool_)
     for i in range(n):
@@ -306,22 +311,6 @@ class ConeIndex:
     def n_clusters(self) -> int:
         """Number of leaf clusters."""
         return len(self.starts)
-
-    @staticmethod
-    def _keep(lv, node, c, a, half_angle_rad):
-        """Nodes ``node`` that may hold points in the spray cones of bells ``c`` along ``a`` (the
-        reference; ``leaf_hits`` runs the same test fused, ``_keep_fused``)."""
-        w = lv["centers"][node] - c
-        dist = np.sqrt(np.einsum("ij,ij->i", w, w))
-        r = lv["radii"][node]
-        inside = dist <= r
-        safe = np.where(inside, 1.0, dist)
-        phi = np.arcsin(np.minimum(r / safe, 1.0))
-        beta = np.arccos(np.clip(np.einsum("ij,ij->i", w, a) / safe, -1.0, 1.0))
-        in_cone = beta - phi <= half_angle_rad + _ANGLE_MARGIN
-        mu = np.arccos(np.clip(np.einsum("ij,ij->i", w, lv["axes"][node]) / safe, -1.0, 1.0))
-        all_away = lv["spread"][node] + mu + phi < 0.5 * math.pi - _ANGLE_MARGIN
-        return inside | (in_cone & ~all_away)
 
     def leaf_hits(self, bell_positions, spray_axes, half_angle_rad: float) -> tuple[np.ndarray, np.ndarray]:
         """(step (h,), leaf (h,)) pairs of leaf clusters that may hold painted points, ordered by step.

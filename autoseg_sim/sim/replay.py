@@ -647,12 +647,13 @@ class Replayer:
         """
         if not isinstance(trajectory, Trajectory):
             raise InputError(f"replay needs a Trajectory, got {type(trajectory).__name__}")
-        res = self._run(trajectory, self.config.split_at_midplane)
+        blocks: dict = {}  # the whole-cell blocks solved by the first replay, reused by the second
+        res = self._run(trajectory, self.config.split_at_midplane, blocks)
         halved = res.report.get("midplane_cells", [])
         if not halved or res.report["collisions"] == 0:
             res.report["midplane"] = {"cells": halved, "used": bool(halved), "why": None}
             return res
-        whole = self._run(trajectory, False)
+        whole = self._run(trajectory, False, blocks)
         whole.report["midplane"] = {
             "cells": halved, "used": False,
             "why": f"in halves {res.report['collisions']} samples came within the margin (robot against robot "
@@ -660,8 +661,15 @@ class Replayer:
                    f"every cell given whole"}
         return whole
 
-    def _run(self, trajectory: Trajectory, split_at_midplane: bool) -> ReplayResult:
-        """One replay (``run``), cells across the booth in halves or not."""
+    def _run(self, trajectory: Trajectory, split_at_midplane: bool, solved_blocks: dict | None = None) -> ReplayResult:
+        """One replay (``run``), cells across the booth in halves or not.
+
+        ``solved_blocks``: ``(robot, start, stop) -> (solutions, collision-free)`` of the blocks of
+        cells given whole, filled here and read back: the second replay of ``run`` solves only the
+        cells the first painted in halves (the IK of a block from the home seed, with the other robots
+        parked, does not depend on anything else of the run).
+        """
+        solved_blocks = {} if solved_blocks is None else solved_blocks
         cfg = self.config
         booth = self.booth
         robots = booth.robots
@@ -710,8 +718,11 @@ class Replayer:
                 for a, b, cc in blocks:
                     if cc != c:
                         continue
-                    free: dict[int, bool] = {}
-                    s = self._solve_run(r, traj, range(a, b), None, free if cfg.check_collisions else None)
+                    if (k, a, b) not in solved_blocks:
+                        free: dict[int, bool] = {}
+                        solved_blocks[(k, a, b)] = (self._solve_run(r, traj, range(a, b), None,
+                                                                    free if cfg.check_collisions else None), free)
+                    s, free = solved_blocks[(k, a, b)]
                     sols[k].update(s)
                     for i in range(a, b):
                         good[k, i] = free.get(i, True) and s[i].reached

@@ -104,26 +104,25 @@ def test_cone_index_never_drops_a_point_with_paint():
     assert kept < 0.5 * 40 * len(X)  # and it does cull
 
 
-def test_fused_cone_test_keeps_what_the_reference_keeps():
+def test_cone_culling_kernel_on_analytic_nodes():
     from autoseg_sim.paint.spray_model import _keep_fused
 
-    rng = np.random.default_rng(11)
-    X = rng.uniform(-1, 1, (5000, 3))
-    N = rng.normal(size=(5000, 3))
-    N /= np.linalg.norm(N, axis=1, keepdims=True)
-    idx = ConeIndex(X, N, 0.05, top_nodes=8)
-    C = rng.uniform(-1.2, 1.2, (25, 3))
-    A = rng.normal(size=(25, 3))
-    A /= np.linalg.norm(A, axis=1, keepdims=True)
-    for lv in idx.levels:  # every node against every bell, some of them inside a bounding sphere
-        m = len(lv["centers"])
-        node = np.tile(np.arange(m), len(C))
-        step = np.repeat(np.arange(len(C)), m)
-        ref = ConeIndex._keep(lv, node, C[step], A[step], 0.4)
-        got = _keep_fused(lv["centers"], lv["radii"], lv["axes"], lv["spread"], node, step, C, A, 0.4)
-        assert np.array_equal(got, ref)
-        if lv is idx.levels[0]:  # the leaves: some in a cone, most not
-            assert 0 < ref.sum() < 0.5 * len(ref)
+    # one bell at the origin spraying down -z with a 30 degree half angle; nodes of radius 0.05 m
+    bell, axis = np.zeros((1, 3)), np.array([[0.0, 0.0, -1.0]])
+    centers = np.array([
+        [0.0, 0.0, 0.02],    # the bell inside its sphere: kept whatever its normals
+        [0.0, 0.0, -0.3],    # straight below, normals up at the bell: kept
+        [0.0, 0.0, -0.3],    # straight below, every normal facing away (down): dropped
+        [0.5, 0.0, -0.3],    # 59 degrees off the axis, the sphere 5 degrees: outside the cone
+        [0.2, 0.0, -0.3],    # centre 33.7 degrees off the axis, outside; its sphere (8 degrees) reaches in
+        [0.0, 0.0, 0.3],     # behind the bell: dropped
+    ])
+    radii = np.full(6, 0.05)
+    axes = np.array([[0, 0, 1.0], [0, 0, 1.0], [0, 0, -1.0], [0, 0, 1.0], [0, 0, 1.0], [0, 0, 1.0]])
+    spread = np.full(6, 0.1)
+    got = _keep_fused(centers, radii, axes, spread, np.arange(6), np.zeros(6, np.int64), bell, axis,
+                      math.radians(30.0))
+    assert got.tolist() == [True, True, False, False, True, False]
 
 
 def test_compiled_pair_terms_give_the_rate_of_film_rate_m_s():

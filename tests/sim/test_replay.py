@@ -302,29 +302,57 @@ def test_cell_across_the_booth_is_painted_in_halves():
     assert rep["cycle_time_s"] < 0.75 * one["cycle_time_s"]
 
 
+def _roof_and_side() -> Trajectory:
+    """``_roof_cell`` (cell 0, across the booth) then two passes on the left side (cell 1, one robot's)."""
+    roof = _roof_cell(n_pass=2)
+    P, A, _ = _side_cell(+1, 1)
+    side = Trajectory(np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1) / 0.5)], _poses(P, A),
+                      np.ones(len(P), bool), np.ones(len(P), int), np.r_[np.zeros(13, int), np.ones(13, int)])
+    t = np.r_[roof.time_s, roof.time_s[-1] + 1.0 + side.time_s]
+    return Trajectory(t, np.concatenate([roof.world_from_tool, side.world_from_tool]),
+                      np.r_[roof.spray_on, side.spray_on], np.r_[roof.cell_id, side.cell_id],
+                      np.r_[roof.pass_id, side.pass_id + 10])
+
+
 def test_halves_where_the_robots_touch_give_way_to_whole_cells(monkeypatch):
     # the choice of run(): the halves are kept only when their replay is free of collisions
     cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False)
-    traj = _roof_cell(n_pass=2)
+    traj = _roof_and_side()
     with Replayer(None, cfg) as rp:
-        real = rp._run
-        calls = []
+        real, real_solve = rp._run, rp._solve_run
+        calls, solved = [], []
 
-        def fake(trajectory, split_at_midplane, contact):
-            res = real(trajectory, split_at_midplane)
+        def fake(trajectory, split_at_midplane, blocks, contact):
+            res = real(trajectory, split_at_midplane, blocks)
             calls.append(split_at_midplane)
             if split_at_midplane:
                 res.report["collisions_robot"] = res.report["collisions"] = contact
             return res
 
-        monkeypatch.setattr(rp, "_run", lambda t, s: fake(t, s, 0))
+        def counting_solve(robot, tr, indices, *args, **kw):
+            indices = list(indices)
+            solved.append((robot.index, indices[0], calls[:]))
+            return real_solve(robot, tr, indices, *args, **kw)
+
+        monkeypatch.setattr(rp, "_solve_run", counting_solve)
+        monkeypatch.setattr(rp, "_run", lambda t, s, b: fake(t, s, b, 0))
         rep = rp.run(traj).report
         assert calls == [True] and rep["midplane"]["used"] and rep["split_cells"] == [0]
+        assert rep["assignment"]["1"] == "left"
         calls.clear()
-        monkeypatch.setattr(rp, "_run", lambda t, s: fake(t, s, 3))
-        rep = rp.run(traj).report
+        monkeypatch.setattr(rp, "_run", lambda t, s, b: fake(t, s, b, 3))
+        res = rp.run(traj)
+        rep = res.report
         assert calls == [True, False] and not rep["midplane"]["used"] and rep["midplane"]["cells"] == [0]
         assert rep["split_cells"] == [] and "3 samples" in rep["midplane"]["why"]
+        # the second replay reuses the first one's solution of the whole cell 1 (its block starts at
+        # the first waypoint of cell 1) and gives the replay made afresh without halves
+        start_1 = int(np.flatnonzero(traj.cell_id == 1)[0])
+        second = [s for s in solved if s[2] == [True]]
+        assert second and all(first != start_1 for _, first, _ in second)
+        fresh = real(traj, False)
+        assert np.array_equal(res.reached.positions, fresh.reached.positions)
+        assert np.array_equal(res.reached.time_s, fresh.reached.time_s)
 
 
 def test_joints_arrays_shapes_and_limits(free):
