@@ -53,6 +53,13 @@ class PathConfig(ConfigTable):
         "doc": "with [plan] pass_speed = area, the passes' area shares are taken across the seams between "
                "cells, so two cells' outer passes share the strip between them by distance "
                "(pass_modifiers.area_speeds); false: each cell as an island"})
+    align_seams: bool = field(default=False, metadata={
+        "doc": "hierarchical planner: a cell whose border runs along the passes of a cell planned before it "
+               "(in one geometric cell) places its outermost pass one spacing from theirs across the seam, "
+               "its other passes evenly spaced at most one spacing apart (planning.seam_levels). Off by "
+               "default: it makes the ideal film more uniform (extruded_hole cv 0.022 -> 0.017, focus 0.019 "
+               "-> 0.018) but the robots hold the resulting focus plan worse (focus at 0.04 with the robots "
+               "cv 0.036 -> 0.060: more passes they cannot hold at speed)"})
 
 
 def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
@@ -72,4 +79,5 @@ def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
         source["free_edge_along_m"] = "edge_film.along_placement"
     return {"free_edges": bool(config.free_edges), "free_edge_cross_m": float(cross),
             "free_edge_along_m": None if along is None else float(along),
-            "free_edge_along_deviation": 0.9 * tol, "seams": bool(config.seams), "path_source": source}
+            "free_edge_along_deviation": 0.9 * tol, "seams": bool(config.seams),
+            "align_seams": bool(config.align_seams), "path_source": source}

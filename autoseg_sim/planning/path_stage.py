@@ -10,7 +10,12 @@ pieces, starting with the cell itself:
 2. Signed geodesic distance ``d`` from it by fast marching
    (``CurveDistanceSolver``); passes are its level sets.
 3. Candidate pass levels at exactly the pass spacing, centred over the
-   range of ``d`` (``centred_levels``).  Going outwards on each side from
+   range of ``d`` (``centred_levels``); where the piece's border runs along
+   the passes of a cell planned before it, its outermost level lies one
+   spacing from those across the seam and the others evenly spaced at most
+   one spacing apart (``align_seams``, ``seam_levels``: the cells are planned
+   largest first, then always the largest next to one planned, and the gap
+   filling counts the neighbour's passes along the seam as covering).  Going outwards on each side from
    the level nearest the start curve, each level's passes are checked: the
    first level where a pass at least ``min_pass_length_m`` long has
    ``|average geodesic curvature| > geodesic_curvature_limit_per_m`` stops
@@ -118,6 +123,7 @@ from ..errors import InputError, StageError
 from ..geometry.surface import Surface
 from ..segmentation.result import Segmentation, StageResult
 from .geodesic_distance import CurveDistanceSolver
+from .seam_levels import PlannedPasses, border_tangents, isoline_seam_vertices, pinned_levels, seam_pins
 from .offset_passes import (Pass, PassExtractor, band_radius, centred_levels, covered_faces, make_pass,
                             surface_normals, transfer_normals)
 from .start_curve import DEVELOPABLE_TOL_RAD, face_gaussian_curvature, start_curve
@@ -351,12 +357,15 @@ class PathDecomposer:
         beyond it pieces are accepted with all their passes (and say so in
         their cell info, ``limit_reached``)
     developable_tol_rad : see ``start_curve``
+    min_cell_area_m2 : path cells smaller than this join a neighbour (``_merge_small``); default 0: none
+    align_seams : a cell whose border runs along the passes of a cell planned before it (in the same
+        geometric cell) continues them across the seam at one spacing (``seam_levels``); default False
     """
 
     def __init__(self, spacing_m: float, geodesic_curvature_limit_per_m: float, *,
                  sample_step_m: float | None = None, min_pass_length_m: float | None = None,
                  max_cells_per_cell: int = 64, developable_tol_rad: float = DEVELOPABLE_TOL_RAD,
-                 min_cell_area_m2: float = 0.0):
+                 min_cell_area_m2: float = 0.0, align_seams: bool = False):
         if not (spacing_m and spacing_m > 0 and math.isfinite(spacing_m)):
             raise InputError(f"pass spacing must be > 0 m, got {spacing_m!r}")
         if not (geodesic_curvature_limit_per_m and geodesic_curvature_limit_per_m > 0):
@@ -375,6 +384,9 @@ class PathDecomposer:
         #: level-set pieces shorter than this (a corner clipped by a level) are not painted
         self.min_keep_m = 0.25 * self.spacing_m
         self._solvers: dict[int, tuple[Surface, CurveDistanceSolver]] = {}  # ``_distance_solver``
+        self.align_seams = bool(align_seams)
+        self._planned = PlannedPasses()  # the regular passes of the cells planned so far (``seam_levels``)
+        self._topo_parent: dict[int, int] = {}  # topological cell -> its geometric cell (``_region_of``)
 
     def parameters(self) -> dict[str, Any]:
         out = {"spacing_m": self.spacing_m, "geodesic_curvature_limit_per_m": self.limit,
@@ -410,6 +422,8 @@ class PathDecomposer:
         self._ctx = {"surface_in": surface_in, "normals_in": surface_normals(surface_in),
                      "parent_face": np.asarray(src.parent_face)}
         heights = src.vertex_fields.get("height")
+        self._planned = PlannedPasses()
+        self._topo_parent = {int(c.id): (-1 if c.parent is None else int(c.parent)) for c in src.cells}
         tgt_stage = None
         if target_faces is not None:
             tf = np.asarray(target_faces, dtype=bool).reshape(-1)
@@ -421,7 +435,9 @@ class PathDecomposer:
         left_out: dict[str, Any] = {"cells": [], "faces": 0, "area_m2": 0.0, "fragments": 0,
                                     "fragment_area_m2": 0.0, "hidden_faces_painted": 0,
                                     "hidden_area_painted_m2": 0.0}
-        for c in range(src.n_cells):
+        by_cell: dict[int, list[_Final]] = {}
+        for c in self._planning_order(src):
+            finals = by_cell.setdefault(c, [])
             mask = src.face_labels == c
             if not mask.any():
                 continue
@@ -446,6 +462,7 @@ class PathDecomposer:
                     h = _principal_height(sub.surface)
                 cell_s, vmap = _unpinched(sub.surface)
                 finals.extend(self._cell(_Piece(cell_s, sub.face_index, h[vmap], c, 0), K_stage))
+        finals = [f for c in sorted(by_cell) for f in by_cell[c]]
         not_target = None
         if tgt_stage is not None:
             not_target = dict(left_out, why=(
@@ -454,6 +471,29 @@ class PathDecomposer:
                 f"{TINY_PIECE:g} spacing^2 cut off from the rest by hidden faces is left out (fragments); "
                 "hidden regions of a cell smaller than that inside its target are painted with it"))
         return self._assemble(segmentation, src, finals, not_target=not_target)
+
+    def _planning_order(self, src: StageResult) -> list[int]:
+        """The order the cells of ``src`` are planned in: ``range`` without ``align_seams``; with it,
+        the largest cell first, then always the largest cell next to one planned (the largest left
+        where none is), so that every cell but the first of each connected group can continue the
+        passes of a cell planned before it across their seam.  The path cells keep the order of
+        their topological cells."""
+        n = src.n_cells
+        if not self.align_seams or n <= 2:
+            return list(range(n))
+        area = np.bincount(src.face_labels, weights=src.surface.face_areas, minlength=n)
+        nbrs: list[set[int]] = [set() for _ in range(n)]
+        for a, b in np.asarray(src.adjacency, dtype=np.int64).reshape(-1, 2).tolist():
+            nbrs[a].add(b)
+            nbrs[b].add(a)
+        left = set(range(n))
+        order: list[int] = []
+        while left:
+            front = [c for c in left if any(o not in left for o in nbrs[c])]
+            c = max(front or left, key=lambda k: (area[k], -k))
+            order.append(c)
+            left.remove(c)
+        return order
 
     # ------------------------------------------------------------- per cell
     def _cell(self, piece: _Piece, K_stage: np.ndarray) -> list[_Final]:
@@ -495,6 +535,8 @@ class PathDecomposer:
                 raise StageError(STAGE, str(exc).split(": ", 1)[-1], cell=p.topo_cell) from exc
             out.extend(out_p)
             todo.extend(rest)
+            if self.align_seams:
+                self._planned.add([ps for f in out_p for ps in f.passes], self._region_of(p.topo_cell))
         if self.min_cell_area_m2 > 0:
             out = self._merge_small(out)
         return out
@@ -752,7 +794,7 @@ class PathDecomposer:
         d = self._distance_solver(s).signed_distance(sc.curve, extend_ends=True)
         if not np.all(np.isfinite(d)):
             raise StageError(STAGE, "fast marching did not reach every vertex of the cell")
-        levels = centred_levels(float(d.min()), float(d.max()), self.spacing_m)
+        levels, pins, cover = self._levels(s, d, p.topo_cell)
         ex = PassExtractor(s, self.sample_step_m, min_length_m=self.min_keep_m,
                            normals=self._normals(s, p.topo_face), curvature_step_m=self._curvature_step())
         n = len(levels)
@@ -785,6 +827,7 @@ class PathDecomposer:
             "limit_reached": not allow_split,
             "sliver": bool(sliver),
             "height_source": "principal axis 0 (sliver)" if sliver else "height",
+            "seam_pinned": pins,
         }
         split_hi = float(levels[k_hi] + 0.5 * self.spacing_m) if k_hi < n - 1 else None
         split_lo = float(levels[k_lo] - 0.5 * self.spacing_m) if k_lo > 0 else None
@@ -797,10 +840,41 @@ class PathDecomposer:
                     raise _PassesOverLimit(worst)
             info = dict(base_info, split_low_m=None, split_high_m=None,
                         distance_min_m=float(d.min()), distance_max_m=float(d.max()))
-            return [self._final(s, p.topo_face, h, d, passes, sc.curve.points, info, ex, piece_height=p.height)], []
-        return self._split(p, s, h, d, levels[k_lo:k_hi + 1], split_lo, split_hi, sc, base_info)
+            return [self._final(s, p.topo_face, h, d, passes, sc.curve.points, info, ex, piece_height=p.height,
+                                cover_points=cover)], []
+        return self._split(p, s, h, d, levels[k_lo:k_hi + 1], split_lo, split_hi, sc, base_info, cover)
 
-    def _split(self, p: _Piece, s: Surface, h, d, kept_levels, split_lo, split_hi, sc, base_info):
+    def _region_of(self, topo_cell: int) -> int:
+        """The geometric cell a topological cell lies in (-1 where unknown): passes continue across a
+        seam only inside one geometric cell, where the surface runs on smoothly across it (two cells
+        cut from one height function); across the border of two curvature basins the surface bends
+        and the two sides' films do not add up as on one sheet.  (On focus, sphere_cap and
+        extruded_hole every seam a cell was pinned to lies inside one geometric cell anyway.)"""
+        return int(self._topo_parent.get(int(topo_cell), -1))
+
+    def _levels(self, s: Surface, d: np.ndarray, topo_cell: int = -1):
+        """(levels, pinned sides [low, high], planned pass points that cover next to the seams): the
+        levels centred over ``d`` (``centred_levels``), or, with ``align_seams``, continuing across
+        the seams the passes of the cells planned before (``seam_levels``)."""
+        lo, hi = float(d.min()), float(d.max())
+        none = (centred_levels(lo, hi, self.spacing_m), [False, False], None)
+        if not self.align_seams or len(self._planned) == 0:
+            return none
+        E = s.boundary_edges
+        if len(E) == 0:
+            return none
+        along, tangents = isoline_seam_vertices(s.vertices, E, d)
+        edge = float(np.mean(np.linalg.norm(s.vertices[E[:, 1]] - s.vertices[E[:, 0]], axis=1)))
+        lo_pin, hi_pin = seam_pins(s.vertices, d, along, tangents, self._planned, self.spacing_m, edge,
+                                   group=self._region_of(topo_cell))
+        levels = pinned_levels(lo, hi, self.spacing_m, lo_pin=lo_pin, hi_pin=hi_pin)
+        # the strip between a seam and this cell's own bands that the bands of neighbour passes running
+        # along it reach is theirs: those passes count as covering when the gaps are filled
+        bv = np.unique(E)
+        cover = self._planned.near_along(s.vertices[bv], border_tangents(s.vertices, E)[bv], self.spacing_m)
+        return levels, [lo_pin is not None, hi_pin is not None], cover
+
+    def _split(self, p: _Piece, s: Surface, h, d, kept_levels, split_lo, split_hi, sc, base_info, cover=None):
         from ..geometry.isocut import cut_along_levels
 
         cuts = [c for c in (split_lo, split_hi) if c is not None]
@@ -862,13 +936,13 @@ class PathDecomposer:
                 info = dict(base_info, split_low_m=split_lo, split_high_m=split_hi,
                             distance_min_m=float(d2[verts].min()), distance_max_m=float(d2[verts].max()))
                 finals.append(self._final(piece_s, tf2[faces], h2[verts], d2[verts], passes,
-                                          sc.curve.points, info, ex))
+                                          sc.curve.points, info, ex, cover_points=cover))
             else:
                 rest.append(_Piece(piece_s, tf2[faces], d2[verts], p.topo_cell, p.generation + 1))
         return finals, rest
 
     def _final(self, s: Surface, topo_face, h, d, passes, start_pts, info, ex: PassExtractor,
-               piece_height=None) -> _Final:
+               piece_height=None, cover_points=None) -> _Final:
         dropped = 0
         if not info.get("limit_reached"):
             # only the level next to the start curve is kept whatever its curvature; a piece of it
@@ -878,7 +952,7 @@ class PathDecomposer:
             dropped = len(passes) - len(keep)
             passes = keep
         regular = len(passes)
-        fill, cov = self._fill_gaps(s, d, passes, ex)
+        fill, cov = self._fill_gaps(s, d, passes, ex, cover_points)
         passes = sorted(list(passes) + fill, key=lambda ps: (ps.level_m, -ps.length_m))
         kappa = [abs(ps.mean_geodesic_curvature_per_m) for ps in passes if ps.length_m >= self.min_pass_length_m]
         info = dict(info, passes=len(passes), fill_passes=len(passes) - regular, dropped_over_limit=dropped,
@@ -983,7 +1057,7 @@ class PathDecomposer:
         return out
 
     def _fill_gaps(self, s: Surface, d: np.ndarray, passes: list[Pass],
-                   ex: PassExtractor) -> tuple[list[Pass], np.ndarray]:
+                   ex: PassExtractor, cover_points: np.ndarray | None = None) -> tuple[list[Pass], np.ndarray]:
         """Coverage-driven fill passes for the regions of the cell outside every pass's band, and
         the faces covered with them (``covered_faces`` of ``passes`` and the fill passes).
 
@@ -1019,6 +1093,9 @@ class PathDecomposer:
         out: list[Pass] = []
         b = None
         cov = covered_faces(s, passes, self.spacing_m, step)
+        if cover_points is not None and len(cover_points):
+            # a neighbour's passes this cell continues across a seam cover the strip next to it
+            cov |= cKDTree(cover_points).query(C)[0] <= r
         for _ in range(FILL_ROUNDS):
             unc = np.flatnonzero(~cov)
             if A[unc].sum() <= FILL_TRIGGER * total:

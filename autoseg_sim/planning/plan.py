@@ -472,7 +472,8 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
         min_area = float(src_params.get("min_cell_area_m2_used") or 0.0)
         dec = PathDecomposer(p["spacing_m"], p["geodesic_curvature_limit_per_m"], sample_step_m=p["sample_step_m"],
                              min_pass_length_m=p["min_pass_length_m"],
-                             max_cells_per_cell=p["max_cells_per_cell"], min_cell_area_m2=min_area).decompose(
+                             max_cells_per_cell=p["max_cells_per_cell"], min_cell_area_m2=min_area,
+                             align_seams=bool(p.get("align_seams", False))).decompose(
             segmentation, target_faces=target_faces)
         passes = list(dec.passes)
         seg_out = dec.segmentation
@@ -487,7 +488,7 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
             extra_stats["not_paint_target"]["input_faces"] = int(surface.n_faces - len(np.unique(st.parent_face)))
         cell_meta = {c.id: {"area_m2": c.area_m2, "parent": c.parent, **{k: c.info.get(k) for k in (
             "generation", "split_low_m", "split_high_m", "curvature_weight", "start_curve_length_m",
-            "fill_passes", "limit_reached")}, **{k: c.info[k] for k in (
+            "fill_passes", "limit_reached", "seam_pinned")}, **{k: c.info[k] for k in (
             "absorbed_small_cells", "verified", "small") if k in c.info}} for c in st.cells}
     if not passes:
         raise InputError("the planner found no passes on this surface")
@@ -502,10 +503,15 @@ def plan(surface: Surface, segmentation: Segmentation | None = None, config: Pla
     summ = traj.summaries()
     cells_out = []
     # cells in painting order, then any cell that got no pass (too small for one) at the end
+    # with ``align_seams`` a cell continues its neighbour's passes across a seam (``seam_levels``) and
+    # the strip next to the seam is in the neighbour's band: the coverage counts every pass's band
+    shared = bool(p.get("align_seams")) and config.planner != "raster"
+    cov_all = covered_faces(cover_surface, painted, p["spacing_m"], p["sample_step_m"]) if shared else None
     for c in painted_cells + [c for c in cell_ids if c not in set(painted_cells)]:
         cp = [q for q in painted if q.cell == c]
         faces = np.flatnonzero(cover_labels == c)
-        cov = covered_faces(cover_surface, cp, p["spacing_m"], p["sample_step_m"], faces=faces)
+        cov = cov_all[faces] if shared else covered_faces(cover_surface, cp, p["spacing_m"], p["sample_step_m"],
+                                                         faces=faces)
         A = cover_surface.face_areas[faces]
         kap = [abs(q.mean_geodesic_curvature_per_m) for q in cp if q.length_m >= p["min_pass_length_m"]]
         s = summ.get(int(c), {"length_m": 0.0, "time_s": 0.0})
