@@ -61,10 +61,20 @@ def relative_objective(A: sp.csr_matrix, target: np.ndarray, weights: np.ndarray
     return float(np.dot(w, r * r) / max(w.sum(), 1e-300))
 
 
+#: pair limits are raised to at least this (relative dwell change per knot).  OSQP treats a constraint
+#: row whose bounds lie closer than its ``OSQP_RHO_TOL`` (1e-4, in the scaled problem) as an equality and
+#: refactorises the KKT matrix whenever a bound update changes a row's type; the re-solves with tightened
+#: pair limits did that (the shared TORCS car: 26 and 23 s for two solves of 150 and 75 iterations, 5.5
+#: and 3.0 s with the floor; same objective to 5 digits).  2e-4 per knot is a tangential acceleration of
+#: 0.006 m/s^2 at 1.5 m/s with 7.5 cm knots, nothing against the 2 m/s^2 limit.
+MIN_PAIR_LIMIT = 2e-4
+
+
 class DwellQP:
     """The QP of the module doc set up once (the Hessian factorised once); ``solve(pair_limit)`` may be
     called again with other pair limits, warm-started from the last solution (OSQP updates the
-    constraint bounds without refactorising).
+    constraint bounds without refactorising, as long as no row changes between equality and
+    inequality: pair limits are at least ``MIN_PAIR_LIMIT``).
 
     A : (q, n) sparse film per unit coefficient; target : (q,) > 0 in the same unit; weights : (q,) >= 0
     (areas); lower, upper, x0 : (n,); pair_i, pair_j : (p,) int64 coefficient pairs; regularisation,
@@ -119,6 +129,7 @@ class DwellQP:
         lim = np.asarray(pair_limit, dtype=np.float64).reshape(-1)
         if lim.shape != self.pi.shape or np.any(lim < 0):
             raise InputError("solve_dwell: pair_limit must be (p,) >= 0")
+        lim = np.maximum(lim, MIN_PAIR_LIMIT)
         x0c = np.clip(self.x0, self.lo, self.hi)
         if self.n == 0 or len(self.t) == 0:
             return DwellSolution(x0c, self.before, self.before, 0, "nothing to optimise", self.unreached, 0, 0)

@@ -42,3 +42,20 @@ def test_bad_shapes_are_refused():
     with pytest.raises(InputError):
         solve_dwell(sp.identity(2), np.ones(2), np.ones(2), np.full(2, 2.0), np.ones(2), np.ones(2),
                     np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+
+
+def test_pair_limits_under_the_floor_are_raised_to_it():
+    # a limit far under OSQP's equality tolerance is solved as MIN_PAIR_LIMIT (an inequality), so
+    # re-solving with other limits never switches a row between equality and inequality
+    import scipy.sparse as sp
+
+    from autoseg_sim.planning.dwell_qp import MIN_PAIR_LIMIT, DwellQP
+
+    A = sp.csr_matrix(np.array([[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]))
+    qp = DwellQP(A, np.array([1.2, 1.0, 0.8]), np.ones(3), np.full(2, 0.5), np.full(2, 2.0), np.ones(2),
+                 np.array([0]), np.array([1]), eps=1e-9)
+    s = qp.solve(np.array([1e-7]))
+    assert abs(s.x[0] - s.x[1]) <= MIN_PAIR_LIMIT * (1 + 1e-3) + 1e-7
+    assert abs(s.x[0] - s.x[1]) > 0.5 * MIN_PAIR_LIMIT  # the objective pulls them apart up to the floor
+    s2 = qp.solve(np.array([0.2]))
+    assert s2.x[0] - s2.x[1] == pytest.approx(0.2, abs=1e-5)
