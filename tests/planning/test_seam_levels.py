@@ -63,6 +63,21 @@ def test_a_cell_continues_the_parallel_passes_of_its_neighbour_across_the_seam()
     assert lo_pin == pytest.approx(S - 0.012, abs=1e-9)
 
 
+def test_parallel_neighbour_passes_near_the_border_cover_it():
+    # the first cell's outermost pass 1.2 cm from the seam runs along the second cell's border: its
+    # points within a spacing of the border count as covering; the next pass (8.7 cm away) does not
+    below = _strip(0.0, 0.3)
+    above = _strip(0.3, 0.6)
+    planned = PlannedPasses()
+    ex = PassExtractor(below, 0.015)
+    planned.add([p.with_cell(0) for p in ex.passes(below.vertices[:, 1], [0.288 - S, 0.288])])
+    bv = np.unique(above.boundary_edges)
+    t = border_tangents(above.vertices, above.boundary_edges)
+    pts = planned.near_along(above.vertices[bv], t[bv], S)
+    assert len(pts) > 10
+    assert np.allclose(pts[:, 1], 0.288, atol=1e-6)
+
+
 def test_passes_crossing_the_seam_pin_nothing():
     below = _strip(0.0, 0.3)
     above = _strip(0.3, 0.6)
