@@ -431,11 +431,10 @@ class PathDecomposer:
                 raise InputError(f"target_faces must have one value per input face ({surface_in.n_faces})")
             if not tf.all():
                 tgt_stage = tf[np.asarray(src.parent_face)]
-        finals: list[_Final] = []
         left_out: dict[str, Any] = {"cells": [], "faces": 0, "area_m2": 0.0, "fragments": 0,
                                     "fragment_area_m2": 0.0, "hidden_faces_painted": 0,
                                     "hidden_area_painted_m2": 0.0}
-        by_cell: dict[int, list[_Final]] = {}
+        by_cell: dict[int, list[_Final]] = {}  # in planning order; assembled in cell order below
         for c in self._planning_order(src):
             finals = by_cell.setdefault(c, [])
             mask = src.face_labels == c
@@ -865,13 +864,16 @@ class PathDecomposer:
             return none
         along, tangents = isoline_seam_vertices(s.vertices, E, d)
         edge = float(np.mean(np.linalg.norm(s.vertices[E[:, 1]] - s.vertices[E[:, 0]], axis=1)))
+        group = self._region_of(topo_cell)
         lo_pin, hi_pin = seam_pins(s.vertices, d, along, tangents, self._planned, self.spacing_m, edge,
-                                   group=self._region_of(topo_cell))
+                                   group=group)
         levels = pinned_levels(lo, hi, self.spacing_m, lo_pin=lo_pin, hi_pin=hi_pin)
         # the strip between a seam and this cell's own bands that the bands of neighbour passes running
-        # along it reach is theirs: those passes count as covering when the gaps are filled
+        # along it reach is theirs: those passes (of the same geometric cell, as for the pins) count as
+        # covering when the gaps are filled
         bv = np.unique(E)
-        cover = self._planned.near_along(s.vertices[bv], border_tangents(s.vertices, E)[bv], self.spacing_m)
+        cover = self._planned.near_along(s.vertices[bv], border_tangents(s.vertices, E)[bv], self.spacing_m,
+                                         group=group)
         return levels, [lo_pin is not None, hi_pin is not None], cover
 
     def _split(self, p: _Piece, s: Surface, h, d, kept_levels, split_lo, split_hi, sc, base_info, cover=None):

@@ -32,7 +32,7 @@ passes of the same group pin.
 The option is off by default (``[path] align_seams``): on the ideal
 trajectory it lowers the film's cv on ``extruded_hole`` from 0.022 to 0.017
 (cycle 98.8 -> 86.4 s) and on ``focus`` from 0.019 to 0.018 (cycle 658 ->
-683 s), but the robot replay holds the plans it makes worse: ``focus`` at
+688 s), but the robot replay holds the plans it makes worse: ``focus`` at
 0.04 with the robots cv 0.036 -> 0.060 (more passes that cannot be held at
 their speed even at a third of the flow).
 
@@ -132,10 +132,12 @@ class PlannedPasses:
                          np.concatenate(self._grp))
             self._tree = cKDTree(self._cat[0])
 
-    def near_along(self, points: np.ndarray, tangents: np.ndarray, radius: float) -> np.ndarray:
+    def near_along(self, points: np.ndarray, tangents: np.ndarray, radius: float,
+                   group: int | None = None) -> np.ndarray:
         """(k, 3) the planned pass points within ``radius`` of one of ``points`` (n, 3) whose pass runs
-        along that point's unit tangent (``tangents`` (n, 3), within ``ALONG_DEG``): the neighbour
-        passes whose bands lie along a border, not the ends of passes crossing it."""
+        along that point's unit tangent (``tangents`` (n, 3), within ``ALONG_DEG``), not at its end, and
+        (with ``group``) belongs to that group: the neighbour passes whose bands lie along a border,
+        not the ends of passes crossing it."""
         from scipy.spatial import cKDTree
 
         Q = np.asarray(points, dtype=np.float64).reshape(-1, 3)
@@ -143,14 +145,15 @@ class PlannedPasses:
         if not self._pts or len(Q) == 0:
             return np.zeros((0, 3))
         self._build()
-        P, T, E, _ = self._cat
+        P, T, E, G = self._cat
         hit = np.unique(np.fromiter((j for h in self._tree.query_ball_point(Q, float(radius)) for j in h),
                                     dtype=np.int64))
         if len(hit) == 0:
             return np.zeros((0, 3))
         _, near = cKDTree(Q).query(P[hit])
         parallel = np.abs(np.einsum("ij,ij->i", T[hit], Tq[near])) >= math.cos(math.radians(ALONG_DEG))
-        return P[hit[parallel & ~E[hit]]]
+        keep = parallel & ~E[hit] & ((G[hit] == group) if group is not None else True)
+        return P[hit[keep]]
 
 
 def border_tangents(vertices: np.ndarray, boundary_edges: np.ndarray) -> np.ndarray:

@@ -46,51 +46,61 @@ def _strip(y0: float, y1: float):
     return Surface(V, F)
 
 
-def test_a_cell_continues_the_parallel_passes_of_its_neighbour_across_the_seam():
-    # two strips side by side, seam at y = 0.3; the first cell's outermost pass 1.2 cm from the seam:
-    # the second cell's first pass lies one spacing from it, so 6.35 cm past the seam
-    below = _strip(0.0, 0.3)
-    above = _strip(0.3, 0.6)
+def _two_strips(levels, across: bool = False, group: int = 0):
+    """Two strips side by side, seam at y = 0.3: the one above (the cell to plan), its distance from
+    the seam, and the passes planned on the one below (group ``group``) at ``levels`` of y, or of x
+    (passes crossing the seam) with ``across``."""
+    below, above = _strip(0.0, 0.3), _strip(0.3, 0.6)
     planned = PlannedPasses()
     ex = PassExtractor(below, 0.015)
-    planned.add([p.with_cell(0) for p in ex.passes(below.vertices[:, 1], [0.288 - S, 0.288])])
-    d = above.vertices[:, 1] - 0.3  # the second cell's distance: from the seam
-    E = above.boundary_edges
-    along, tan = isoline_seam_vertices(above.vertices, E, d)
+    planned.add([p.with_cell(0) for p in ex.passes(below.vertices[:, 0 if across else 1], levels)], group)
+    return above, above.vertices[:, 1] - 0.3, planned
+
+
+def _pins(above, d, planned, group=None):
+    along, tan = isoline_seam_vertices(above.vertices, above.boundary_edges, d)
+    return seam_pins(above.vertices, d, along, tan, planned, S, 0.02, group=group)
+
+
+def _cover(above, planned, group=None):
+    bv = np.unique(above.boundary_edges)
+    t = border_tangents(above.vertices, above.boundary_edges)
+    return planned.near_along(above.vertices[bv], t[bv], S, group=group)
+
+
+def test_a_cell_continues_the_parallel_passes_of_its_neighbour_across_the_seam():
+    # the first cell's outermost pass 1.2 cm from the seam: the second cell's first pass lies one
+    # spacing from it, so 6.35 cm past the seam
+    above, d, planned = _two_strips([0.288 - S, 0.288])
+    along, _ = isoline_seam_vertices(above.vertices, above.boundary_edges, d)
     assert along[np.isclose(above.vertices[:, 1], 0.3)].all()
-    lo_pin, hi_pin = seam_pins(above.vertices, d, along, tan, planned, S, 0.02)
+    lo_pin, hi_pin = _pins(above, d, planned)
     assert hi_pin is None
     assert lo_pin == pytest.approx(S - 0.012, abs=1e-9)
 
 
 def test_parallel_neighbour_passes_near_the_border_cover_it():
-    # the first cell's outermost pass 1.2 cm from the seam runs along the second cell's border: its
-    # points within a spacing of the border count as covering; the next pass (8.7 cm away) does not
-    below = _strip(0.0, 0.3)
-    above = _strip(0.3, 0.6)
-    planned = PlannedPasses()
-    ex = PassExtractor(below, 0.015)
-    planned.add([p.with_cell(0) for p in ex.passes(below.vertices[:, 1], [0.288 - S, 0.288])])
-    bv = np.unique(above.boundary_edges)
-    t = border_tangents(above.vertices, above.boundary_edges)
-    pts = planned.near_along(above.vertices[bv], t[bv], S)
+    # the outermost pass 1.2 cm from the seam counts as covering the strip next to it; the next one
+    # (8.7 cm away) does not
+    above, _, planned = _two_strips([0.288 - S, 0.288])
+    pts = _cover(above, planned)
     assert len(pts) > 10
     assert np.allclose(pts[:, 1], 0.288, atol=1e-6)
 
 
+def test_only_passes_of_the_same_group_pin_and_cover():
+    # the neighbour in another geometric cell: nothing pinned, nothing covering
+    above, d, planned = _two_strips([0.288 - S, 0.288], group=1)
+    assert _pins(above, d, planned, group=0) == (None, None)
+    assert len(_cover(above, planned, group=0)) == 0
+    assert _pins(above, d, planned, group=1)[0] == pytest.approx(S - 0.012, abs=1e-9)
+
+
 def test_passes_crossing_the_seam_pin_nothing():
-    below = _strip(0.0, 0.3)
-    above = _strip(0.3, 0.6)
-    planned = PlannedPasses()
-    ex = PassExtractor(below, 0.015)
-    planned.add([p.with_cell(0) for p in ex.passes(below.vertices[:, 0], np.arange(0.04, 1.0, S))])
-    d = above.vertices[:, 1] - 0.3
-    along, tan = isoline_seam_vertices(above.vertices, above.boundary_edges, d)
-    assert seam_pins(above.vertices, d, along, tan, planned, S, 0.02) == (None, None)
+    above, d, planned = _two_strips(np.arange(0.04, 1.0, S), across=True)
+    assert _pins(above, d, planned) == (None, None)
     # and they do not count as covering the strip next to the seam
-    bv = np.unique(above.boundary_edges)
-    t = border_tangents(above.vertices, above.boundary_edges)
-    assert len(planned.near_along(above.vertices[bv], t[bv], S)) == 0
+    assert len(_cover(above, planned)) == 0
 
 
 def test_nothing_planned_pins_nothing():
@@ -102,8 +112,8 @@ def test_nothing_planned_pins_nothing():
 
 def test_extruded_hole_seams_continue_the_passes():
     # the four cells around the turned window: every seam the passes run along is crossed at one
-    # spacing (the gap between the outermost passes of two cells), and there are no fill passes along
-    # those seams; with the option off the cells are centred independently (gaps of 1.7 cm)
+    # spacing (the gap between the outermost passes of two cells); with the option off the cells are
+    # centred independently (gaps down to 1.7 cm)
     from autoseg_sim.planning.path_stage import PathDecomposer
     from autoseg_sim.scenes.registry import scene
     from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
