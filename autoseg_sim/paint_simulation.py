@@ -32,7 +32,7 @@ ROBOT_SCORE_KEYS = (
     "rail_travel_m", "speed_held_fraction", "sprayed_slow_fraction", "flow_scaled_fraction", "flow_scaled_passes",
     "flow_limited_passes", "flow_scaled_where", "planned_spray_time_s", "sprayed_time_s", "joint_jumps",
     "min_clearance_m", "clearance_checked_m", "schedule_waits", "schedule_wait_s", "schedule_residual",
-    "schedule_waits_where", "schedule_exhausted", "schedule_dropped", "midplane", "spray_breaks",
+    "schedule_waits_where", "schedule_exhausted", "schedule_dropped", "midplane", "spray_breaks", "joint_moves",
 )
 
 

@@ -98,6 +98,14 @@ class RobotConfig(ConfigTable):
     collision_step: float = field(default=0.05, metadata={
         "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
                                        "for the rail)"})
+    route_joint_moves: bool = field(default=True, metadata={
+        "doc": "a joint move between two blocks of a robot (a cell of the other robot in between) that would "
+               "touch the body or the robot itself goes round through via poses: the bell backed off along its "
+               "spray axis at both ends, or the arm parked at both ends' rail positions (sim.joint_moves); "
+               "needs check_collisions"})
+    via_backoff_m: float = field(default=0.3, metadata={
+        "gt": 0.0, "max": 2.0, "unit": "m",
+        "doc": "how far a via pose of a routed joint move backs the bell off along its spray axis"})
     schedule_robots: bool = field(default=True, metadata={
         "doc": "schedule the two robots' timelines apart: where they would come within collision_margin_m of "
                "each other, one of them waits with its spray off (sim.schedule) before the collision report; "

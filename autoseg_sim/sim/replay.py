@@ -43,8 +43,10 @@
    around the nominal ``[spray]`` flow; a pass that would need less flow than the bell
    gives is painted at the bell's lowest flow and reported as not held).  Without it,
    ``time_scaling.time_scale`` slows any segment where the limits need it.  Segments the robot
-   skips (cells of the other robot) become joint moves as fast as the limits
-   allow; over its own unreachable waypoints it keeps the planned pace,
+   skips (cells of the other robot, with its own unreachable waypoints next to them) become
+   joint moves as fast as the limits allow; where such a move would touch the body or the robot
+   itself it goes round through via poses (``joint_moves``, with ``route_joint_moves``:
+   spray off, reported in ``joint_moves``); over a stretch of only its own unreachable waypoints it keeps the planned pace,
    passing them by joint interpolation between the reached neighbours (the
    reached trajectory shows the bell where it really is there, spray off).
    The robots run in parallel, each from t = 0: the cycle time is the longest
@@ -89,6 +91,7 @@ from ..trajectory import Trajectory
 from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
+from .joint_moves import route_move
 from .midplane_split import handover_copies, midplane_labels
 from .schedule import START, Schedule, held_timeline, sample_times, schedule_apart
 from .time_scaling import TimeScaling, time_scale, time_scale_passes
@@ -112,6 +115,9 @@ HANDOVER_EPS = 1e-6
 #: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
 #: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
 JUMP_RAD = 0.2
+#: Planned index offset between the via states of a routed joint move (``joint_moves``): they sort
+#: just after the state the move starts from, before any planned waypoint after it.
+VIA_EPS = 1e-4
 
 
 def _arm_step(robot: "SimRobot", q: np.ndarray, q_prev: np.ndarray) -> float:
@@ -133,6 +139,7 @@ class _State:
     pass_id: int
     untracked_before: bool = False  # the segment ending here is not tracked within tolerance
     flow: float = 1.0               # flow relative to the plan's (a pass run slower paints with less)
+    via: bool = False               # a via pose of a routed joint move (``joint_moves``), spray off
 
 
 @dataclass(frozen=True)
@@ -280,6 +287,25 @@ def _held_passes(seq: list, seg_spray: np.ndarray) -> tuple[np.ndarray, list[tup
         out[k] = keys[key]
         lengths[keys[key]] += float(np.linalg.norm(b.T_plan[:3, 3] - a.T_plan[:3, 3]))
     return out, list(keys), np.array(lengths, float)
+
+
+def _joint_moves(pidx: np.ndarray, reached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The joint moves of one robot's state sequence: pairs of consecutive reached states between which
+    the robot skips planned waypoints it does not execute (another robot's), its own unreached states
+    in between or not.  Over a stretch of only its own unreachable waypoints it keeps the planned
+    pace instead (no move).  ``pidx (n,)`` planned indices of the states in order, ``reached (n,)``;
+    returns ``(from, to)`` state indices.
+
+    >>> _joint_moves(np.array([0.0, 1.0, 2.0, 3.0, 9.0, 10.0]), np.array([1, 1, 0, 0, 1, 1], bool))
+    (array([1]), array([4]))
+    """
+    ok = np.flatnonzero(reached)
+    if len(ok) < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    skip = np.r_[np.diff(pidx) > 1.0 + 1e-9, False]  # a skipped waypoint after state i
+    cs = np.r_[0, np.cumsum(skip)]
+    has = cs[ok[1:]] - cs[ok[:-1]] > 0
+    return ok[:-1][has], ok[1:][has]
 
 
 def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -797,6 +823,7 @@ class Replayer:
         states: list[list[_State]] = []
         interp_max = [0.0, 0.0]
         inserted = untracked = 0
+        move_stats = {"checked": 0, "routed": 0, "unrouted": 0}
         for r in robots:
             idx = np.flatnonzero(robot_of == r.index)
             # a hand-over copy sorts just after the waypoint it copies (the other robot's), so the
@@ -810,6 +837,10 @@ class Replayer:
                 inserted += ins
                 untracked += unt
                 interp_max = [max(interp_max[0], emax[0]), max(interp_max[1], emax[1])]
+            if cfg.check_collisions and cfg.route_joint_moves:
+                seq, moves = self._route_joint_moves(r, seq)
+                for key in move_stats:
+                    move_stats[key] += moves[key]
             states.append(seq)
 
         # ---- 4. time scaling per robot, on the waypoints it reaches; the ones it does
@@ -845,6 +876,7 @@ class Replayer:
         report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(asm.breaks)
         report["midplane_cells"] = sorted(int(c) for c in halves)
+        report["joint_moves"] = dict(move_stats)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report, **result_arrays)
 
@@ -908,6 +940,75 @@ class Replayer:
                 stack.append((s0, mid, depth + 1))
         return out, inserted, untracked, emax
 
+    # ------------------------------------------------------------ joint moves
+    def _touches(self, robot: SimRobot, q: np.ndarray) -> bool:
+        """``robot`` at ``q`` touches the body or itself within the margin (the other robots as they stand)."""
+        robot.ik.set_q(q)
+        return any(c.robot == robot.name and c.kind in ("body", "self") for c in self.booth.checker.contacts())
+
+    def _via_candidates(self, robot: SimRobot, a: _State, b: _State) -> list[list[np.ndarray]]:
+        """Via configurations for a joint move from state ``a`` to ``b``, in the order tried: the bell
+        backed off along its spray axis by ``via_backoff_m`` at both ends (IK from each end's solution),
+        the arm at its parking pose at both ends' rail positions, both (back off, park, park,
+        back off), and both with the shoulder and elbow folded to their parking angles first (the
+        turret and wrist then turn with the arm folded)."""
+        m = robot.model
+        rail = np.flatnonzero(np.asarray(m.prismatic, bool))
+
+        def backed_off(s: _State) -> np.ndarray:
+            T = np.array(s.sol.world_from_tool, float)
+            T[:3, 3] -= self.config.via_backoff_m * T[:3, 2]
+            return robot.ik.solve(T, s.sol.q, retry=False).q
+
+        def parked(s: _State) -> np.ndarray:
+            return m.park(float(s.sol.q[rail[0]])) if len(rail) else m.park()
+
+        def folded(q: np.ndarray) -> np.ndarray:  # the joints parking moves (shoulder, elbow) at park
+            park, home = m.park(), m.home()
+            out = np.array(q, float)
+            out[park != home] = park[park != home]
+            return out
+
+        ba, bb = backed_off(a), backed_off(b)
+        pa, pb = parked(a), parked(b)
+        return [[ba, bb], [pa, pb], [ba, pa, pb, bb], [ba, folded(ba), pa, pb, folded(bb), bb]]
+
+    def _route_joint_moves(self, robot: SimRobot, seq: list[_State]) -> tuple[list[_State], dict]:
+        """Route every joint move of ``robot`` between two of its blocks (``_joint_moves``) that would touch the body or the robot itself through the
+        via poses of ``_via_candidates`` (``joint_moves.route_move``), the other robots parked.
+
+        Returns the sequence with the via states inserted (spray off, ``via``) and the counts
+        ``{"checked", "routed", "unrouted"}`` (unrouted: no candidate is free; the move stays straight).
+        """
+        self.booth.park_all()
+        out: list[_State] = []
+        stats = {"checked": 0, "routed": 0, "unrouted": 0}
+        step = self.config.collision_step
+        ok = np.array([s_.sol.reached for s_ in seq], bool)
+        move_after = dict(zip(*_joint_moves(np.array([s_.pidx for s_ in seq], float), ok)))
+        for k, a in enumerate(seq):
+            out.append(a)
+            if k not in move_after:
+                continue
+            b = seq[move_after[k]]
+            stats["checked"] += 1
+            touches = lambda q: self._touches(robot, q)  # noqa: E731
+            move = route_move(a.sol.q, b.sol.q, [], touches, step)
+            if move.free:
+                continue
+            move = route_move(a.sol.q, b.sol.q, self._via_candidates(robot, a, b), touches, step)
+            if not move.free:
+                stats["unrouted"] += 1
+                continue
+            stats["routed"] += 1
+            for j, q in enumerate(move.vias, start=1):
+                T = robot.ik.fk(q)
+                t = a.t_plan + j * 1e-9 * max(b.t_plan - a.t_plan, 0.0)
+                out.append(_State(a.pidx + j * VIA_EPS, t, T, IKSolution(q, T, 0.0, 0.0, True), False, -1, -1,
+                                  via=True))
+        self.booth.park_all()
+        return out, stats
+
     # ------------------------------------------------------------ time scaling
     def _time_scale_robot(self, r: SimRobot, seq: list[_State], seg_spray: np.ndarray) -> "_RobotTiming":
         """Time scaling of one robot over the states it reaches (``time_scaling``; module doc, step 4).
@@ -926,9 +1027,10 @@ class Replayer:
         pidx = np.array([s.pidx for s in seq])[ok]
         tk = tpl[ok]
         # a gap: the robot skips planned waypoints done by the other robot
-        gap = np.diff(pidx) > 1.0 + 1e-9
-        skipped_by_me = np.diff(np.flatnonzero(ok)) > 1 if len(pidx) > 1 else np.zeros(0, bool)
-        gap &= ~skipped_by_me  # over its own unreachable waypoints it keeps the planned pace
+        gap = np.zeros(max(len(pidx) - 1, 0), bool)
+        gap[np.searchsorted(np.flatnonzero(ok), _joint_moves(np.array([s.pidx for s in seq]), ok)[0])] = True
+        via = np.array([s.via for s in seq], bool)[ok]
+        gap |= via[:-1] | via[1:]  # the pieces of a routed joint move
         dt = np.where(gap, JOINT_MOVE_DT_S, np.maximum(np.diff(tk), 1e-9))
         seq_ok = [s for s, o in zip(seq, ok) if o]
         pass_of_seg, keys, lengths = _held_passes(seq_ok, seg_spray) if cfg.hold_pass_speed else \
@@ -968,6 +1070,7 @@ class Replayer:
                    if kf > 1.0 + 1e-9]
         # all states: reached ones at their scaled time, the others in between by planned time
         t_all = np.interp(tpl, tk, sc.time_s)
+        t_all[ok] = sc.time_s
         before, after = tpl < tk[0], tpl > tk[-1]
         t_all[before] = sc.time_s[0] - (tk[0] - tpl[before])
         t_all[after] = sc.time_s[-1] + (tpl[after] - tk[-1])

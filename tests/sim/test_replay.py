@@ -671,3 +671,57 @@ def test_assemble_reached_puts_each_robot_on_its_own_timeline_with_its_waits():
     assert asm.reached.spray_on.tolist() == [True, True, True, False, True, True, True] and asm.breaks == 0
     assert asm.arrays["planned_index"].tolist() == [0, 1, 2, -1, 3, 4, 5]
     assert asm.wait_index == [{}, {START: 3}] and [x.tolist() for x in asm.reached_index] == [[0, 1, 2], [4, 5, 6]]
+
+
+def _fin_scene():
+    """The booth box body with a fin standing out of its right side (-y) at x = 0, and three cells:
+    0 and 2 on the right side either side of the fin, 1 on the left side, painted in that order,
+    so the right robot moves from cell 0 to cell 2 while the left one paints cell 1."""
+    def cell(side, c, x0, x1):
+        y = side * 1.1
+        P = np.r_[np.linspace([x0, y, 0.8], [x1, y, 0.8], 9), np.linspace([x1, y, 1.0], [x0, y, 1.0], 9)]
+        return P, np.tile([0.0, -side, 0.0], (len(P), 1)), np.full(len(P), c)
+
+    body, fin = _box([-1.0, -0.9, 0.3], [1.0, 0.9, 1.4]), _box([-0.08, -1.7, 0.4], [0.08, -0.9, 1.4])
+    surf = Surface(np.concatenate([body.vertices, fin.vertices]),
+                   np.concatenate([body.faces, fin.faces + body.n_vertices]))
+    return surf, _traj([cell(-1, 0, -0.9, -0.5), cell(+1, 1, -0.3, 0.3), cell(-1, 2, 0.5, 0.9)])
+
+
+def _sprayed_segments(tr: Trajectory):
+    s = tr.segment_spray
+    return tr.positions[:-1][s], tr.positions[1:][s], np.diff(tr.time_s)[s]
+
+
+def test_joint_move_between_blocks_goes_round_the_body():
+    surf, traj = _fin_scene()
+    out = {}
+    for route in (False, True):
+        cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=2.4, route_joint_moves=route)
+        with Replayer(surf, cfg) as rp:
+            out[route] = rp.run(traj)
+    straight, routed = out[False], out[True]
+    for res in (straight, routed):
+        assert res.report["assignment"] == {"0": "right", "1": "left", "2": "right"}
+        assert res.report["unreachable"] == 0
+    # straight in joint space, the right arm swings through the fin on its way from cell 0 to cell 2
+    assert straight.report["collisions_body"] > 0
+    events = straight.report["collision_events"]
+    assert {e["robot"] for e in events} == {"right"}
+    assert all(abs(e["position_on_other"][0]) <= 0.08 + 5e-3 for e in events)  # on the fin
+    # routed through via poses: free, and the move is reported
+    rep = routed.report
+    assert rep["collisions"] == 0 and rep["min_clearance_m"] >= rep["collision_margin_m"]
+    assert rep["joint_moves"] == {"checked": 1, "routed": 1, "unrouted": 0}
+    right = routed.tracks[1]
+    vias = (right.planned_index > 17) & (right.planned_index < 18)  # after the last waypoint of cell 0
+    assert 2 <= vias.sum() <= 6
+    k = right.reached_index[vias]
+    assert not routed.reached.spray_on[k].any()  # spray off on the way round
+    # the painted film is the same: every sprayed segment in the same place for the same time
+    for a, b in zip(_sprayed_segments(straight.reached), _sprayed_segments(routed.reached)):
+        assert np.allclose(a, b)
+    # the way round is longer, and still within the joint limits
+    assert rep["cycle_time_s"] > straight.report["cycle_time_s"]
+    dq = np.abs(np.diff(right.q, axis=0)) / np.maximum(np.diff(right.time_s), 1e-12)[:, None]
+    assert np.all(dq <= right.velocity_limits * (1 + 1e-6) + 1e-9)
