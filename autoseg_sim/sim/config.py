@@ -98,6 +98,12 @@ class RobotConfig(ConfigTable):
     collision_step: float = field(default=0.05, metadata={
         "gt": 0.0, "max": 10.0, "doc": "largest joint step between collision samples along a motion (rad, or m "
                                        "for the rail)"})
+    choose_rail_per_pass: bool = field(default=True, metadata={
+        "doc": "the carriage of a sprayed pass that needs a slow-down at its planned speed goes on the smooth "
+               "rail profile, among a few, that needs the least: the solved offset from the bell (smoothed "
+               "where it steps, as where the IK freed the carriage) and that shifted by 0.15 and 0.3 m either "
+               "way (which bends a nearly straight wrist); kept only where every waypoint is reached without "
+               "a joint jump or a new contact"})
     route_joint_moves: bool = field(default=True, metadata={
         "doc": "a joint move between two blocks of a robot (a cell of the other robot in between) that would "
                "touch the body or the robot itself goes round through via poses: the bell backed off along its "

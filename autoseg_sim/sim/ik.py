@@ -10,7 +10,9 @@ limits and never reports failure (PyBullet 3.2; seen on every test arm here).  `
 3. checks the reached ``tcp`` frame by forward kinematics
    (``getLinkState(..., computeForwardKinematics=True)[4:6]``) and, while the
    waypoint is not within tolerance and the error still falls (by 10 % a
-   round), repeats from the last solution (at most ``refinements`` extra rounds);
+   round), repeats from the last solution (at most ``refinements`` extra rounds); a
+   solution still outside the tolerance but near the target (``REFINE_FROM_M``) is finished
+   by a few Levenberg-Marquardt rounds on the position and the spray axis (``_refine``, free roll);
 4. with ``retries``, an unreached waypoint is tried again from the rolled
    targets (+90, 180, -90 degrees about the spray axis, when the roll is free)
    and from the home pose with the rail under the target; the best solution wins.
@@ -239,15 +241,18 @@ class IKSolver:
         return pe <= self.position_tolerance_m and ae <= self.angle_tolerance_deg
 
     # ----------------------------------------------------------------- solve
-    def _attempt(self, T_target: np.ndarray, seed: np.ndarray, roll: float, rail_locked: bool) -> IKSolution:
+    def _attempt(self, T_target: np.ndarray, seed: np.ndarray, roll: float, rail_locked: bool,
+                 rail_at: float | None = None) -> IKSolution:
         """IK rounds from ``seed``; with ``rail_locked`` the carriage stands under the target
-        and only the arm joints move (IK on the rail-less twin body)."""
+        and only the arm joints move (IK on the rail-less twin body); ``rail_at`` (m, with
+        ``rail_locked``) puts the carriage there instead."""
         pos = [float(v) for v in T_target[:3, 3]]
         z = T_target[:3, 2]
         q = np.asarray(seed, float).copy()
         if rail_locked:  # the carriage follows the bell along the rail, keeping its offset
             moved = (T_target[:3, 3] - self.fk(q)[:3, 3]) @ self.rail_axis_world
-            q[self._rail] = float(np.clip(q[self._rail] + moved, self._lower[self._rail], self._upper[self._rail]))
+            at = q[self._rail] + moved if rail_at is None else rail_at
+            q[self._rail] = float(np.clip(at, self._lower[self._rail], self._upper[self._rail]))
             base = self.rail_origin_world + q[self._rail] * self.rail_axis_world
             p.resetBasePositionAndOrientation(self.arm_body, base.tolist(), self._rail_quat,
                                               physicsClientId=self.client)
@@ -288,6 +293,56 @@ class IKSolver:
                 best = cand
             if cand.reached or not improved:
                 break  # refining only helps while the error still falls (by 10 % a round)
+        if not best.reached and rail_locked and self.free_roll and best.position_error_m <= REFINE_FROM_M \
+                and best.angle_error_deg <= REFINE_FROM_DEG:
+            best = self._refine(T_target, best, rail_free=not rail_locked)
+        return best
+
+    def _refine(self, T_target: np.ndarray, sol: IKSolution, rail_free: bool) -> IKSolution:
+        """Levenberg-Marquardt rounds on the 5 constraints of a free-roll pose (bell cup position,
+        spray axis) from a damped-least-squares solution near the target (module doc, step 3): the
+        arm joints, and the rail when ``rail_free``, not the roll joint.  Jacobian by forward
+        differences of FK.  A round that lowers the error is kept and the damping falls; one that
+        does not is dropped and the damping rises (near the straight-wrist singularity an undamped
+        step overshoots).  Returns the best solution seen."""
+        cols = [j for j in range(len(self.joint_indices))
+                if j != self.roll_joint and (rail_free or j != self._rail)]
+        pt, zt = T_target[:3, 3], T_target[:3, 2]
+        best = sol
+        q = np.array(sol.q, float)
+        T = sol.world_from_tool
+        lam = _REFINE_DAMPING
+        J = None
+        for _ in range(REFINE_ROUNDS):
+            e = np.r_[pt - T[:3, 3], np.cross(T[:3, 2], zt)]  # position, then the axis's rotation
+            if J is None:
+                J = np.empty((6, len(cols)))
+                for c, j in enumerate(cols):
+                    q2 = q.copy()
+                    q2[j] += _FD_STEP
+                    T2 = self.fk(q2)
+                    J[:3, c] = (T2[:3, 3] - T[:3, 3]) / _FD_STEP
+                    J[3:, c] = np.cross(T[:3, 2], T2[:3, 2]) / _FD_STEP
+            dq = J.T @ np.linalg.solve(J @ J.T + lam ** 2 * np.eye(6), e)
+            big = float(np.max(np.abs(dq)))
+            if big > _REFINE_MAX_STEP:  # a trust region: near the singularity the wrist would spin
+                dq *= _REFINE_MAX_STEP / big
+            q_new = q.copy()
+            q_new[cols] += dq
+            q_new = self.enforce_limits(q_new, q)
+            if np.max(np.abs(q_new - sol.q)) > REFINE_MAX_CHANGE:
+                break  # not a finishing touch any more: the wrist would swing round a singularity
+            T_new = self.fk(q_new)
+            pe, ae = self.errors(T_new, T_target)
+            cand = IKSolution(q_new, T_new, pe, ae, self._within(pe, ae))
+            if not _score(cand) < _score(best):
+                lam *= 10.0  # same Jacobian, shorter step
+                continue
+            best, q, T, J = cand, q_new, T_new, None
+            lam = max(lam / 3.0, _REFINE_DAMPING)
+            if pe <= 0.1 * self.position_tolerance_m and ae <= 0.1 * self.angle_tolerance_deg:
+                break
+        self.set_q(best.q)
         return best
 
     def solve(self, world_from_tool: np.ndarray, seed, retry: bool = True) -> IKSolution:
@@ -311,6 +366,23 @@ class IKSolver:
             if _better(cand, best):
                 best = cand
         return self._keep_roll(best, seed, T_target)
+
+    def solve_at_rail(self, world_from_tool: np.ndarray, seed, rail_m: float) -> IKSolution:
+        """``solve`` with the carriage at ``rail_m`` (m along the rail, clipped to its travel) and only the
+        arm joints free, no retries: the rail as a chosen, not a solved, joint (needs the rail-less
+        twin, ``arm_body``; without it, plain ``solve`` without retries).  The roll joint keeps the
+        seed's value."""
+        T_target = np.asarray(world_from_tool, float)
+        seed = np.asarray(seed, float)
+        if self.arm_body is None:
+            return self.solve(T_target, seed, retry=False)
+        return self._keep_roll(self._attempt(T_target, seed, 0.0, True, rail_at=float(rail_m)), seed, T_target)
+
+    def rail_coordinate(self, position: np.ndarray) -> float:
+        """Where ``position`` (3,) world metres lies along the rail (m from the rail's origin; 0 without a rail)."""
+        if self.rail_axis_world is None or self.rail_origin_world is None:
+            return 0.0
+        return float((np.asarray(position, float) - self.rail_origin_world) @ self.rail_axis_world)
 
     def _keep_roll(self, sol: IKSolution, seed, T_target) -> IKSolution:
         """``sol`` with the roll joint (module doc) back at the seed's value."""
@@ -348,6 +420,24 @@ class IKSolver:
                 if best.reached:
                     return best
         return best
+
+
+#: A damped-least-squares solution this close to its target (m, deg) is finished by ``_refine``.
+#: PyBullet's solver, 100 iterations from the previous waypoint, often stops 1.0 to 1.7 mm from a
+#: reachable target with the carriage locked (measured on ``focus``, 2026-12-25); the solver then
+#: freed the rail, which reached the waypoint with the carriage stepped by up to 0.5 m.
+REFINE_FROM_M = 0.03
+REFINE_FROM_DEG = 10.0
+#: At most this many Levenberg-Marquardt rounds (each one FK call, and dof more for a new Jacobian).
+REFINE_ROUNDS = 10
+_FD_STEP = 1e-6
+_REFINE_DAMPING = 1e-3
+#: Largest change of any joint by the whole refinement (rad, or m for the rail): a near miss needs
+#: hundredths of a radian; more means the wrist near its straight singularity, where finishing the
+#: pose would spin it (a joint step the time scaling has to slow the pass for).
+REFINE_MAX_CHANGE = 0.1
+#: Largest joint step of one refinement round (rad, or m for the rail).
+_REFINE_MAX_STEP = 0.05
 
 
 def _score(a: IKSolution) -> float:

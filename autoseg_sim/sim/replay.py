@@ -94,7 +94,7 @@ from .ik import IKSolution
 from .joint_moves import route_move
 from .midplane_split import handover_copies, midplane_labels
 from .schedule import START, Schedule, held_timeline, sample_times, schedule_apart
-from .time_scaling import TimeScaling, time_scale, time_scale_passes
+from .time_scaling import TimeScaling, time_scale, time_scale_passes, uniform_factor
 
 #: Planned duration given to a joint move the robot makes between blocks it skips,
 #: seconds; the time scaling stretches it to what the limits allow.
@@ -115,6 +115,13 @@ HANDOVER_EPS = 1e-6
 #: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
 #: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
 JUMP_RAD = 0.2
+#: Largest step of the carriage's offset from the bell along the rail between two waypoints of a
+#: pass (m) that ``choose_rail_per_pass`` leaves as it is.  Waypoints 2.5 cm apart at 0.75 m/s are
+#: 33 ms apart: a 5 mm step there and back is 4.5 m/s^2 on the carriage, over its 4 m/s^2 limit.
+RAIL_OFFSET_STEP_M = 0.005
+#: Shifts of a pass's carriage profile (m along the rail) that ``choose_rail_per_pass`` also tries:
+#: at 1 m from the wrist, 0.3 m turns the forearm by about 17 degrees, and so the wrist's bend.
+PASS_RAIL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3)
 #: Planned index offset between the via states of a routed joint move (``joint_moves``): they sort
 #: just after the state the move starts from, before any planned waypoint after it.
 VIA_EPS = 1e-4
@@ -306,6 +313,53 @@ def _joint_moves(pidx: np.ndarray, reached: np.ndarray) -> tuple[np.ndarray, np.
     cs = np.r_[0, np.cumsum(skip)]
     has = cs[ok[1:]] - cs[ok[:-1]] > 0
     return ok[:-1][has], ok[1:][has]
+
+
+def _pass_runs(traj: Trajectory, indices: list[int]) -> list[list[int]]:
+    """Maximal runs of ``indices`` (in their order, at least 3 long) that are consecutive waypoints of
+    one sprayed pass."""
+    runs: list[list[int]] = []
+    cur: list[int] = []
+    key = None
+    for i in indices:
+        k = (int(traj.cell_id[i]), int(traj.pass_id[i])) if traj.spray_on[i] else None
+        if k is not None and cur and k == key and abs(i - cur[-1]) == 1:
+            cur.append(i)
+            continue
+        if len(cur) >= 3:
+            runs.append(cur)
+        cur, key = ([i], k) if k is not None else ([], None)
+    if len(cur) >= 3:
+        runs.append(cur)
+    return runs
+
+
+def _offset_profiles(off: np.ndarray, step: float) -> list[np.ndarray]:
+    """Smooth carriage-offset profiles (m, one per waypoint of a pass) to try for a pass whose solved
+    offsets ``off (n,)`` step, in order: constant at the median, at the first and at the last offset,
+    the straight ramp from the first to the last, and ``off`` smoothed by a moving average over a
+    third of the pass (repeated until no step exceeds ``step``, at most 20 times); profiles closer
+    than ``step`` everywhere to one before are left out.
+
+    >>> [p.round(2).tolist() for p in _offset_profiles(np.array([0.0, 0.0, 0.3, 0.3]), 0.005)][:4]
+    [[0.15, 0.15, 0.15, 0.15], [0.0, 0.0, 0.0, 0.0], [0.3, 0.3, 0.3, 0.3], [0.0, 0.1, 0.2, 0.3]]
+    """
+    off = np.asarray(off, float)
+    n = len(off)
+    out = [np.full(n, np.median(off)), np.full(n, off[0]), np.full(n, off[-1]), np.linspace(off[0], off[-1], n)]
+    w = max(3, (n // 3) | 1)
+    sm = off.copy()
+    for _ in range(20):
+        pad = np.r_[np.full(w // 2, sm[0]), sm, np.full(w // 2, sm[-1])]
+        sm = np.convolve(pad, np.ones(w) / w, mode="valid")
+        if np.max(np.abs(np.diff(sm)), initial=0.0) <= step:
+            break
+    out.append(sm)
+    kept: list[np.ndarray] = []
+    for p in out:
+        if not any(np.max(np.abs(p - k)) <= step for k in kept):
+            kept.append(p)
+    return kept
 
 
 def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -594,6 +648,7 @@ class Replayer:
             return out
         P = traj.positions[indices]
         far = _point_segment_distance(P, a, b) > robot.model.reach_bound_m
+        pass_ends = {run[-1]: run for run in _pass_runs(traj, indices)} if self.config.choose_rail_per_pass else {}
         q = robot.ik.home_for(P[0]) if seed is None else np.asarray(seed, float)
         fails = 0
         reached_any = seed is not None
@@ -622,6 +677,9 @@ class Replayer:
                     sol, ok = self._collision_free_alternative(robot, T, seed, sol)
                 free[i] = ok
             out[i] = sol
+            if i in pass_ends:  # a pass is solved: its carriage profile is chosen before going on
+                self._choose_pass_rails(robot, traj, pass_ends[i], out, free)
+                sol = out[i]
             if sol.reached:
                 q = sol.q
                 fails = 0
@@ -629,6 +687,84 @@ class Replayer:
             else:
                 fails += 1
         return out
+
+    def _choose_pass_rails(self, robot: SimRobot, traj: Trajectory, run: list[int], out: dict[int, IKSolution],
+                           free: dict[int, bool] | None) -> None:
+        """``choose_rail_per_pass``: the carriage along the sprayed pass ``run`` (waypoints of one pass in
+        order, ``_pass_runs``; ``_solve_run`` calls this as soon as a pass is solved, so the waypoints
+        after it continue from the choice), each stretch of it reached whole, that needs a slow-down (``time_scaling.uniform_factor`` of its joint path at the planned times
+        above 1) is put on the smooth rail profile, among a few, that needs the least.
+
+        The rail is the redundant joint: where it steps along a pass (the IK freed the carriage to
+        reach a waypoint, or a collision moved it) the carriage accelerates far beyond its limit,
+        and where the wrist is nearly straight the carriage's place along the car sets how far the
+        wrist bends, and so how fast joint 4 turns.  Tried, as offsets from the bell along the rail:
+        the solved offsets (or, where they step by more than ``RAIL_OFFSET_STEP_M``, the smooth
+        profiles of ``_offset_profiles``), and the first of those shifted by ``PASS_RAIL_SHIFTS_M``.
+        The profile with the smallest factor replaces the solutions in ``out`` (and ``free``) in
+        place when every waypoint is reached without a joint jump and without a contact where there
+        was none."""
+        m = robot.model
+        rail = np.flatnonzero(np.asarray(m.prismatic, bool))
+        ik = robot.ik
+        if len(rail) != 1 or ik.arm_body is None or ik.rail_axis_world is None:
+            return
+        k = int(rail[0])
+        reached = np.array([out[i].reached for i in run], bool)
+        for a, b, ok in _runs(reached.astype(np.int64)):
+            if ok and b - a >= 3:
+                self._choose_rail(robot, traj, run[a:b], out, free, k)
+
+    def _choose_rail(self, robot: SimRobot, traj: Trajectory, run: list[int], out: dict[int, IKSolution],
+                     free: dict[int, bool] | None, k: int) -> None:
+        """``_choose_pass_rails`` on one stretch of reached waypoints of a pass (``k``: the rail joint)."""
+        m, ik = robot.model, robot.ik
+        dt = np.maximum(np.abs(np.diff(traj.time_s[run])), 1e-9)
+        q0 = np.array([out[i].q for i in run])
+        k0 = uniform_factor(q0, dt, m.velocity, m.acceleration)
+        if k0 <= 1.0 + 1e-9:
+            return
+        s = np.array([ik.rail_coordinate(traj.positions[i]) for i in run])
+        off = q0[:, k] - s
+        smooth = np.max(np.abs(np.diff(off))) <= RAIL_OFFSET_STEP_M
+        base = [off] if smooth else _offset_profiles(off, RAIL_OFFSET_STEP_M)
+        profiles = base[1:] if smooth else base
+        profiles = profiles + [base[0] + d for d in PASS_RAIL_SHIFTS_M]
+        found = []
+        for j, o in enumerate(profiles):
+            sols = self._solve_at_offset(robot, traj, run, s + o, out)
+            if sols is not None:
+                found.append((uniform_factor(np.array([x.q for x in sols]), dt, m.velocity, m.acceleration), j, sols))
+        for kf, _, sols in sorted(found, key=lambda f: (f[0], f[1])):
+            if kf >= k0 * (1.0 - 1e-3):
+                return
+            ok = [True] * len(run)
+            if free is not None:
+                ok = [self._free_of_body(robot, x) for x in sols]
+                if any(not o_ and free.get(i, True) for o_, i in zip(ok, run)):
+                    continue
+            for i, x, o_ in zip(run, sols, ok):
+                out[i] = x
+                if free is not None:
+                    free[i] = o_
+            return
+
+    def _solve_at_offset(self, robot: SimRobot, traj: Trajectory, run: list[int], rail_m: np.ndarray,
+                         out: dict[int, IKSolution]) -> list[IKSolution] | None:
+        """The waypoints ``run`` solved with the carriage at ``rail_m`` (per waypoint), each from the one
+        before (the first from its old solution with the carriage moved), or None when one is not
+        reached or jumps (a revolute joint steps more than ``JUMP_RAD``)."""
+        k = int(np.flatnonzero(np.asarray(robot.model.prismatic, bool))[0])
+        q = np.array(out[run[0]].q, float)
+        q[k] = rail_m[0]
+        sols = []
+        for j, i in enumerate(run):
+            sol = robot.ik.solve_at_rail(traj.world_from_tool[i], q, float(rail_m[j]))
+            if not sol.reached or (j and _arm_step(robot, sol.q, q) > JUMP_RAD):
+                return None
+            sols.append(sol)
+            q = sol.q
+        return sols
 
     def _collision_free_alternative(self, robot: SimRobot, T: np.ndarray, seed: np.ndarray,
                                     sol: IKSolution) -> tuple[IKSolution, bool]:

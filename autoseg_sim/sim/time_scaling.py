@@ -109,6 +109,27 @@ def _accel_ratio(dq: np.ndarray, dt: np.ndarray, amax: np.ndarray, rest_at_ends:
     return ratio
 
 
+def uniform_factor(q: np.ndarray, dt_s: np.ndarray, velocity_limits, acceleration_limits) -> float:
+    """The smallest uniform slow-down ``k >= 1`` at which the joint path ``q (n, dof)`` with segment
+    durations ``dt_s (n-1,)`` s keeps the velocity limits and the acceleration rule at its inner
+    waypoints (module doc: a stretch by ``k`` divides velocity ratios by ``k`` and acceleration
+    ratios by ``k^2``): the factor a held pass needs on its own.
+
+    >>> uniform_factor(np.array([[0.0], [0.2], [0.4]]), np.array([0.1, 0.1]), [1.0], [10.0])
+    2.0
+    """
+    q = np.asarray(q, float)
+    dt = np.asarray(dt_s, float)
+    if len(q) < 2:
+        return 1.0
+    vmax = np.asarray(velocity_limits, float)
+    dq = np.diff(q, axis=0)
+    k = float(np.max(np.abs(dq) / (dt[:, None] * vmax)))
+    if len(q) > 2:
+        k = max(k, math.sqrt(float(np.max(_accel_ratio(dq, dt, np.asarray(acceleration_limits, float), False)))))
+    return max(1.0, k)
+
+
 def _rate_bound(dx: np.ndarray, dp: np.ndarray, sp: float, amax: np.ndarray) -> float:
     """Largest rate ``s`` of a segment with joint step ``dx`` next to a segment of step ``dp``
     and fixed rate ``sp`` such that ``sign (dx s - dp sp) <= a (1/sp + 1/s) / 2`` holds for

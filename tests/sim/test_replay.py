@@ -725,3 +725,58 @@ def test_joint_move_between_blocks_goes_round_the_body():
     assert rep["cycle_time_s"] > straight.report["cycle_time_s"]
     dq = np.abs(np.diff(right.q, axis=0)) / np.maximum(np.diff(right.time_s), 1e-12)[:, None]
     assert np.all(dq <= right.velocity_limits * (1 + 1e-6) + 1e-9)
+
+
+def test_a_pass_whose_carriage_steps_is_solved_again_on_a_smooth_rail_profile(free):
+    from autoseg_sim.sim.replay import RAIL_OFFSET_STEP_M
+    from autoseg_sim.sim.time_scaling import uniform_factor
+
+    line = _line([-0.4, RAIL_Y + 2.0, 1.0], [0.4, RAIL_Y + 2.0, 1.0], [0, 1, 0], 25, 0.5, cell=0)
+    robot = free.booth.robots[0]
+    ik, m = robot.ik, robot.model
+    k = int(np.flatnonzero(m.prismatic)[0])
+    dt = np.diff(line.time_s)
+    factor = lambda o: uniform_factor(np.array([o[i].q for i in range(len(line))]), dt, m.velocity, m.acceleration)  # noqa: E731
+    out = free._solve_run(robot, line, range(len(line)), None)
+    s = np.array([ik.rail_coordinate(p) for p in line.positions])
+    offset = lambda o: np.array([o[i].q[k] for i in range(len(line))]) - s  # noqa: E731
+    assert all(o.reached for o in out.values())
+    assert np.max(np.abs(np.diff(offset(out)))) <= RAIL_OFFSET_STEP_M  # solved smoothly already
+    assert factor(out) == 1.0  # and held at its planned speed
+    same = dict(out)
+    free._choose_pass_rails(robot, line, list(range(len(line))), same, None)
+    assert all(same[i] is out[i] for i in out)  # a pass that needs no slow-down is left as it is
+    # the carriage steps by 0.3 m halfway along the pass, as where the IK freed the rail
+    stepped = dict(out)
+    q = out[12].q
+    for i in range(12, len(line)):
+        stepped[i] = ik.solve_at_rail(line.world_from_tool[i], q, s[i] + offset(out)[i] + 0.3)
+        assert stepped[i].reached
+        q = stepped[i].q
+    assert np.max(np.abs(np.diff(offset(stepped)))) > 0.25
+    before = factor(stepped)
+    assert before > 3.0  # 0.3 m in 67 ms: the carriage at twice its speed limit, far over its acceleration
+    free._choose_pass_rails(robot, line, list(range(len(line))), stepped, None)
+    assert all(stepped[i].reached for i in range(len(line)))
+    assert np.max(np.abs(np.diff(offset(stepped)))) <= RAIL_OFFSET_STEP_M
+    assert factor(stepped) == 1.0
+    for i in range(len(line)):
+        pe, ae = ik.errors(ik.fk(stepped[i].q), line.world_from_tool[i])
+        assert pe <= ik.position_tolerance_m and ae <= ik.angle_tolerance_deg
+
+
+def test_offset_profiles_start_constant_and_end_smooth():
+    from autoseg_sim.sim.replay import _offset_profiles
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        n = int(rng.integers(3, 80))
+        off = np.cumsum(rng.normal(0, 0.02, n)) + np.where(np.arange(n) > n // 2, rng.normal(0, 0.3), 0.0)
+        profiles = _offset_profiles(off, 0.005)
+        assert np.allclose(profiles[0], np.median(off))
+        for p in profiles:
+            assert p.shape == off.shape
+            assert p.min() >= off.min() - 1e-12 and p.max() <= off.max() + 1e-12  # between the solved ones
+        for a in range(len(profiles)):
+            for b in range(a):
+                assert np.max(np.abs(profiles[a] - profiles[b])) > 0.005  # no two alike
