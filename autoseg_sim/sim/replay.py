@@ -334,6 +334,16 @@ def _pass_runs(traj: Trajectory, indices: list[int]) -> list[list[int]]:
     return runs
 
 
+def _smoothed(x: np.ndarray, w: int) -> np.ndarray:
+    """``x (n,)`` smoothed by a moving average over ``w`` (odd) samples, the ends held.
+
+    >>> _smoothed(np.array([0.0, 0.0, 3.0, 0.0, 0.0]), 3).tolist()
+    [0.0, 1.0, 1.0, 1.0, 0.0]
+    """
+    pad = np.r_[np.full(w // 2, x[0]), x, np.full(w // 2, x[-1])]
+    return np.convolve(pad, np.ones(w) / w, mode="valid")
+
+
 def _offset_profiles(off: np.ndarray, step: float) -> list[np.ndarray]:
     """Smooth carriage-offset profiles (m, one per waypoint of a pass) to try for a pass whose solved
     offsets ``off (n,)`` step, in order: constant at the median, at the first and at the last offset,
@@ -350,8 +360,7 @@ def _offset_profiles(off: np.ndarray, step: float) -> list[np.ndarray]:
     w = max(3, (n // 3) | 1)
     sm = off.copy()
     for _ in range(20):
-        pad = np.r_[np.full(w // 2, sm[0]), sm, np.full(w // 2, sm[-1])]
-        sm = np.convolve(pad, np.ones(w) / w, mode="valid")
+        sm = _smoothed(sm, w)
         if np.max(np.abs(np.diff(sm)), initial=0.0) <= step:
             break
     out.append(sm)
@@ -700,7 +709,9 @@ class Replayer:
         and where the wrist is nearly straight the carriage's place along the car sets how far the
         wrist bends, and so how fast joint 4 turns.  Tried, as offsets from the bell along the rail:
         the solved offsets (or, where they step by more than ``RAIL_OFFSET_STEP_M``, the smooth
-        profiles of ``_offset_profiles``), and the first of those shifted by ``PASS_RAIL_SHIFTS_M``.
+        profiles of ``_offset_profiles``), the first of those shifted by ``PASS_RAIL_SHIFTS_M``, the
+        carriage standing still at its median place and the carriage following the bell smoothed over
+        a third of the pass (the arm takes up the rest: a curved pass need not swing the carriage).
         The profile with the smallest factor replaces the solutions in ``out`` (and ``free``) in
         place when every waypoint is reached without a joint jump and without a contact where there
         was none."""
@@ -730,11 +741,15 @@ class Replayer:
         base = [off] if smooth else _offset_profiles(off, RAIL_OFFSET_STEP_M)
         profiles = base[1:] if smooth else base
         profiles = profiles + [base[0] + d for d in PASS_RAIL_SHIFTS_M]
+        rail_at = s + base[0]  # the carriage itself: standing still, or following the bell smoothed
+        profiles += [np.full(len(run), np.median(rail_at)) - s, _smoothed(rail_at, max(3, (len(run) // 3) | 1)) - s]
         found = []
         for j, o in enumerate(profiles):
             sols = self._solve_at_offset(robot, traj, run, s + o, out)
             if sols is not None:
                 found.append((uniform_factor(np.array([x.q for x in sols]), dt, m.velocity, m.acceleration), j, sols))
+                if found[-1][0] <= 1.0 + 1e-9:
+                    break  # held at its planned speed: no profile does better
         for kf, _, sols in sorted(found, key=lambda f: (f[0], f[1])):
             if kf >= k0 * (1.0 - 1e-3):
                 return
