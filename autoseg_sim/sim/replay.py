@@ -709,9 +709,10 @@ class Replayer:
         and where the wrist is nearly straight the carriage's place along the car sets how far the
         wrist bends, and so how fast joint 4 turns.  Tried, as offsets from the bell along the rail:
         the solved offsets (or, where they step by more than ``RAIL_OFFSET_STEP_M``, the smooth
-        profiles of ``_offset_profiles``), the first of those shifted by ``PASS_RAIL_SHIFTS_M``, the
-        carriage standing still at its median place and the carriage following the bell smoothed over
-        a third of the pass (the arm takes up the rest: a curved pass need not swing the carriage).
+        profiles of ``_offset_profiles``) and the first of those shifted by ``PASS_RAIL_SHIFTS_M``
+        (tried too and left out: the carriage standing still, or following the bell smoothed, which
+        held more passes on ``focus`` at 0.03 with the same film, but at 0.04 the passes after them
+        started from worse postures, cv 0.024 -> 0.029).
         The profile with the smallest factor replaces the solutions in ``out`` (and ``free``) in
         place when every waypoint is reached without a joint jump and without a contact where there
         was none."""
@@ -741,8 +742,6 @@ class Replayer:
         base = [off] if smooth else _offset_profiles(off, RAIL_OFFSET_STEP_M)
         profiles = base[1:] if smooth else base
         profiles = profiles + [base[0] + d for d in PASS_RAIL_SHIFTS_M]
-        rail_at = s + base[0]  # the carriage itself: standing still, or following the bell smoothed
-        profiles += [np.full(len(run), np.median(rail_at)) - s, _smoothed(rail_at, max(3, (len(run) // 3) | 1)) - s]
         found = []
         for j, o in enumerate(profiles):
             sols = self._solve_at_offset(robot, traj, run, s + o, out)
