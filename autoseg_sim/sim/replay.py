@@ -660,6 +660,7 @@ class Replayer:
         pass_ends = {run[-1]: run for run in _pass_runs(traj, indices)} if self.config.choose_rail_per_pass else {}
         q = robot.ik.home_for(P[0]) if seed is None else np.asarray(seed, float)
         fails = 0
+        touching = 0  # waypoints in a row whose solution touches the body
         reached_any = seed is not None
         for k, i in enumerate(indices):
             T = traj.world_from_tool[i]
@@ -682,8 +683,13 @@ class Replayer:
                         sol = alt
             if free is not None:
                 ok = sol.reached and self._free_of_body(robot, sol)
-                if sol.reached and not ok:
+                if sol.reached and not ok and touching % RETRY_EVERY == 0:
+                    # along a stretch that touches, the other postures are looked for at its first
+                    # waypoint and then every RETRY_EVERY (each search is up to 7 IK solves and
+                    # contact queries; the shared TORCS car spent 302 of its first 900 s of replay
+                    # in them, measured 2026-12-25)
                     sol, ok = self._collision_free_alternative(robot, T, seed, sol)
+                touching = 0 if ok or not sol.reached else touching + 1
                 free[i] = ok
             out[i] = sol
             if i in pass_ends:  # a pass is solved: its carriage profile is chosen before going on
@@ -1263,7 +1269,7 @@ class Replayer:
         for i in range(len(Qa)):
             ra.ik.set_q(Qa[i])
             rb.ik.set_q(Qb[i])
-            out[i] = any(c.kind == "robot" for c in self.booth.checker.contacts())
+            out[i] = self.booth.checker.robots_touch(ra.name, rb.name)
         return out
 
     def _schedule(self, states: list[list[_State]], scalings: list[TimeScaling]) -> Schedule | None:
