@@ -59,7 +59,7 @@ class PathConfig(ConfigTable):
                "its other passes evenly spaced at most one spacing apart (planning.seam_levels). Off by "
                "default: it makes the ideal film more uniform (extruded_hole cv 0.022 -> 0.017, focus 0.019 "
                "-> 0.018) but the robots hold the resulting focus plan worse (focus at 0.04 with the robots "
-               "cv 0.035 -> 0.069: more passes they cannot hold at speed)"})
+               "cv 0.024 -> 0.035, the free-edge band 0.032 -> 0.085)"})
 
 
 def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,

@@ -33,8 +33,7 @@ The option is off by default (``[path] align_seams``): on the ideal
 trajectory it lowers the film's cv on ``extruded_hole`` from 0.022 to 0.017
 (cycle 98.8 -> 86.4 s) and on ``focus`` from 0.019 to 0.018 (cycle 658 ->
 688 s), but the robot replay holds the plans it makes worse: ``focus`` at
-0.04 with the robots cv 0.035 -> 0.069 (more passes that cannot be held at
-their speed even at a third of the flow).
+0.04 with the robots cv 0.024 -> 0.035 (the free-edge band 0.032 -> 0.085).
 
 Example
 -------
