@@ -123,8 +123,8 @@ class RobotConfig(ConfigTable):
         "doc": "two robots paint a cell that lies across the booth (each has at least midplane_min_share of its "
                "sprayed waypoints on its side of the plane halfway between the rails) in halves, each its "
                "near side, instead of one robot reaching across the body (sim.midplane_split); where that "
-               "replay is not free of collisions, every cell is given whole instead (score.json "
-               "robot.midplane says which)"})
+               "replay is not free of collisions, the replay with every cell given whole is made too and the "
+               "one with fewer colliding samples kept (score.json robot.midplane says which)"})
     midplane_band_m: float = field(default=0.05, metadata={
         "min": 0.0, "max": 1.0, "unit": "m",
         "doc": "dead band about the midplane: a waypoint less than this past it stays with the robot before it, "

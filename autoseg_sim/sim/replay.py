@@ -821,10 +821,11 @@ class Replayer:
         """Replay ``trajectory`` (a planned ``Trajectory``) in the booth.
 
         With ``split_at_midplane``, cells across the booth are painted in halves (module doc,
-        step 2) when that replay is free of collisions: where a robot would touch the other after
-        the schedule (their arms reach over the same part at once, as over a small dome) or the body
-        (on the joint moves between the halves of different cells), the replay with every cell given
-        whole is made and kept instead.
+        step 2).  Where that replay is not free of collisions (a robot would touch the other after
+        the schedule, their arms reaching over the same part at once as over a small dome, or the
+        body), the replay with every cell given whole is made too, and the one with fewer colliding
+        samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 219 samples,
+        the whole cells in 294, and the halves paint better (cv 0.065 against 0.072).
         ``report["midplane"]`` says which, and why.
         """
         if not isinstance(trajectory, Trajectory):
@@ -836,11 +837,14 @@ class Replayer:
             res.report["midplane"] = {"cells": halved, "used": bool(halved), "why": None}
             return res
         whole = self._run(trajectory, False, blocks)
-        whole.report["midplane"] = {
-            "cells": halved, "used": False,
-            "why": f"in halves {res.report['collisions']} samples came within the margin (robot against robot "
-                   f"{res.report['collisions_robot']}, against the body {res.report['collisions_body']}): "
-                   f"every cell given whole"}
+        n_half, n_whole = res.report["collisions"], whole.report["collisions"]
+        why = (f"in halves {n_half} samples came within the margin (robot against robot "
+               f"{res.report['collisions_robot']}, against the body {res.report['collisions_body']}), "
+               f"with every cell given whole {n_whole}")
+        if n_half <= n_whole:  # the halves touch no more than the whole cells do: they are kept
+            res.report["midplane"] = {"cells": halved, "used": True, "why": why + ": the halves kept"}
+            return res
+        whole.report["midplane"] = {"cells": halved, "used": False, "why": why + ": every cell given whole"}
         return whole
 
     def _run(self, trajectory: Trajectory, split_at_midplane: bool, solved_blocks: dict | None = None) -> ReplayResult:

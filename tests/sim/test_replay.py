@@ -316,7 +316,8 @@ def _roof_and_side() -> Trajectory:
 
 
 def test_halves_where_the_robots_touch_give_way_to_whole_cells(monkeypatch):
-    # the choice of run(): the halves are kept only when their replay is free of collisions
+    # the choice of run(): the halves are kept when their replay is free of collisions, else the
+    # replay with fewer colliding samples
     cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False)
     traj = _roof_and_side()
     with Replayer(None, cfg) as rp:
@@ -354,6 +355,19 @@ def test_halves_where_the_robots_touch_give_way_to_whole_cells(monkeypatch):
         fresh = real(traj, False)
         assert np.array_equal(res.reached.positions, fresh.reached.positions)
         assert np.array_equal(res.reached.time_s, fresh.reached.time_s)
+        # the whole cells touching more than the halves do: the halves are kept
+        calls.clear()
+
+        def fake_both(trajectory, split_at_midplane, blocks):
+            res = real(trajectory, split_at_midplane, blocks)
+            calls.append(split_at_midplane)
+            res.report["collisions_robot"] = res.report["collisions"] = 3 if split_at_midplane else 5
+            return res
+
+        monkeypatch.setattr(rp, "_run", fake_both)
+        rep = rp.run(traj).report
+        assert calls == [True, False] and rep["midplane"]["used"] and rep["split_cells"] == [0]
+        assert rep["collisions"] == 3 and "whole 5" in rep["midplane"]["why"]
 
 
 def test_joints_arrays_shapes_and_limits(free):
