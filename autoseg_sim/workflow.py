@@ -283,6 +283,21 @@ def robot_program_arrays(job: Job, rep) -> dict[str, np.ndarray]:
     return programs_to_arrays(programs, meta)
 
 
+def clearance_scalars(rep) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``robots/<name>/clearance_m`` for the recording: each robot's clearance (``ReplayResult.clearance``,
+    sampled on the robots' common clock) put on the time axis of the reached trajectory, which the
+    recording plays (the robot's samples within its own track, at the reached time of where it is)."""
+    out = {}
+    for tr in rep.tracks:
+        if tr.name not in rep.clearance or len(tr.time_s) == 0:
+            continue
+        ts, d = rep.clearance[tr.name]
+        inside = (ts >= tr.time_s[0]) & (ts <= tr.time_s[-1])
+        t_reached = np.asarray(rep.reached.time_s)[np.asarray(tr.reached_index)]
+        out[f"robots/{tr.name}/clearance_m"] = (np.interp(ts[inside], tr.time_s, t_reached), d[inside])
+    return out
+
+
 def _robot_animations(job: Job, rep, robot_cfg):
     from .recording.data import Rail, RobotAnimation, link_shapes_from_urdf
     from .sim.link_frames import robot_link_frames
@@ -346,6 +361,7 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
             err = np.asarray(sim.replay.position_error_m, float) * 1e3
             scalars["ik/position_error_mm"] = (tr.time_s, err)
             scalars["ik/angle_error_deg"] = (tr.time_s, np.asarray(sim.replay.angle_error_deg, float))
+            scalars.update(clearance_scalars(sim.replay))
             robots = _robot_animations(job, sim.replay, job.config.robot)
         write_recording(rd.file("recording.rrd"), surface=job.surface, segmentation=planned.segmentation,
                         passes=_pass_lines(planned.geometry), trajectory=tr,

@@ -104,6 +104,8 @@ class CollisionChecker:
         #: smallest robot-obstacle or robot-robot distance of the last ``contacts()`` call, at most
         #: ``checked_distance_m``
         self.last_clearance_m = self.checked_distance_m
+        #: the same per robot: robot name -> its smallest distance to an obstacle or the other robot
+        self.last_clearance_by_robot = {name: self.checked_distance_m for name in self._robot_of_body.values()}
 
     def _link_name(self, body: int, link: int) -> str:
         links = self._links.get(body)
@@ -130,6 +132,7 @@ class CollisionChecker:
         out = []
         seen_pairs = set()
         clearance = self.checked_distance_m
+        by_robot = {name: self.checked_distance_m for name in self._robot_of_body.values()}
         for c in p.getContactPoints(physicsClientId=self.client):
             a, b, la, lb, pos, pos_b, dist = c[1], c[2], c[3], c[4], c[5], c[6], c[8]
             ra, rb = self._robot_of_body.get(a), self._robot_of_body.get(b)
@@ -137,6 +140,9 @@ class CollisionChecker:
                 continue
             if a != b:  # a robot against the body, an obstacle or the other robot
                 clearance = min(clearance, float(dist))
+                for r in (ra, rb):
+                    if r is not None:
+                        by_robot[r] = min(by_robot[r], float(dist))
             if dist >= self.margin_m:
                 continue
             if ra is None:  # put the robot first
@@ -156,4 +162,5 @@ class CollisionChecker:
                                (float(pos[0]), float(pos[1]), float(pos[2])), float(dist),
                                (float(pos_b[0]), float(pos_b[1]), float(pos_b[2]))))
         self.last_clearance_m = clearance
+        self.last_clearance_by_robot = by_robot
         return out

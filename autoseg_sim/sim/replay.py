@@ -186,6 +186,7 @@ class ReplayResult:
     ``position_error_m`` and ``angle_error_deg`` (NaN where not executed).
     ``tracks``: one ``RobotTrack`` per robot.  ``collision_events``: the first
     ``max_reported`` contacts (dicts).  ``report``: the plain dict for score.json.
+    ``clearance``: each robot's clearance over its timeline (for the recording).
     """
 
     reached: Trajectory
@@ -198,6 +199,10 @@ class ReplayResult:
     tracks: tuple[RobotTrack, ...]
     collision_events: tuple[dict, ...]
     report: dict = field(default_factory=dict)
+    #: robot name -> ``(time_s (m,), clearance_m (m,))``: the robot's smallest distance to the body or the
+    #: other robot at every collision sample, on its own timeline (``RobotTrack.time_s``), capped at
+    #: ``report["clearance_checked_m"]`` (empty without collision checks)
+    clearance: dict = field(default_factory=dict)
 
     def joints_arrays(self) -> dict[str, np.ndarray]:
         """Arrays for ``DIR/joints.npz``: every robot's track, concatenated in robot order.
@@ -1023,6 +1028,7 @@ class Replayer:
                   for r, seq, sc, ridx, widx in zip(robots, states, scalings, asm.reached_index, asm.wait_index)]
 
         # ---- 6. collisions on the common timeline
+        self._clearance = {}
         events, coll = self._collisions(tracks) if cfg.check_collisions else ([], {"samples": 0, "colliding": 0,
                                                                                     "pairs": {}, "kinds": {}})
         booth.park_all()
@@ -1038,7 +1044,8 @@ class Replayer:
         report["midplane_cells"] = sorted(int(c) for c in halves)
         report["joint_moves"] = dict(move_stats)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
-                            collision_events=tuple(events[: cfg.max_reported]), report=report, **result_arrays)
+                            collision_events=tuple(events[: cfg.max_reported]), report=report,
+                            clearance=dict(self._clearance), **result_arrays)
 
     # ------------------------------------------------------------ subdivision
     def _plan_at(self, traj: Trajectory, pidx: float) -> tuple[float, np.ndarray]:
@@ -1334,12 +1341,15 @@ class Replayer:
             if Qr is None:
                 r.ik.set_q(r.model.park())
         clearance = np.full(len(ts), self.booth.checker.checked_distance_m)
+        per_robot = {r.name: np.full(len(ts), self.booth.checker.checked_distance_m) for r in robots}
         for s, t in enumerate(ts):
             for r, Qr in zip(robots, Q):
                 if Qr is not None:
                     r.ik.set_q(Qr[s])
             contacts = self.booth.checker.contacts()
             clearance[s] = self.booth.checker.last_clearance_m
+            for name, d in self.booth.checker.last_clearance_by_robot.items():
+                per_robot[name][s] = d
             if not contacts:
                 continue
             colliding += 1
@@ -1364,6 +1374,7 @@ class Replayer:
                     d.update(time_s=float(t), waypoint=int(tr.reached_index[j]),
                              planned_waypoint=float(tr.planned_index[j]))
                     events.append(d)
+        self._clearance = {tr.name: (ts.copy(), per_robot[tr.name]) for tr in tracks if len(tr.time_s)}
         return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
                         **{f"colliding_{k}": int(v) for k, v in by_kind.items()},
                         "min_clearance_m": float(clearance.min()) if len(clearance) else None,

@@ -99,8 +99,17 @@ def test_run_with_robots_writes_joints_and_robot_score(tmp_path):
     assert set(j["robot_names"].tolist()) <= {"left", "right"}
     from autoseg_sim.recording import RecordingReader
 
-    paths = RecordingReader(tmp_path / "recording.rrd").entity_paths
+    reader = RecordingReader(tmp_path / "recording.rrd")
+    paths = reader.entity_paths
     assert any(p.startswith("/world/robots/") for p in paths)
+    # the clearance over time, per robot, never above what the checker sees and its least the report's
+    least = []
+    for name in set(j["robot_names"].tolist()):
+        t, v = reader.temporal(f"/scalars/robots/{name}/clearance_m", "Scalars:scalars")
+        v = np.concatenate(v)
+        assert len(t) > 0 and np.all(v <= rob["clearance_checked_m"] + 1e-12)
+        least.append(v.min())
+    assert min(least) == pytest.approx(rob["min_clearance_m"])
 
 
 @pytest.mark.parametrize("argv,msg", [

@@ -182,6 +182,11 @@ def test_arm_driven_through_a_box_collides(via_file):
     assert min(e["distance_m"] for e in rep["collision_events"]) < 0  # it goes through
     assert rep["min_clearance_m"] == pytest.approx(min(e["distance_m"] for e in rep["collision_events"]))
     assert rep["collisions_body"] == rep["collisions"] and rep["collisions_robot"] == 0
+    # the robot's clearance over its timeline, for the recording: every sample, its smallest the report's
+    t, d = res.clearance["right"]
+    assert len(t) == len(d) == rep["collision_samples"] and np.all(np.diff(t) > 0)
+    assert d.min() == pytest.approx(rep["min_clearance_m"]) and d.max() <= rep["clearance_checked_m"]
+    assert np.sum(d < rep["collision_margin_m"]) == rep["collisions"]
     # the colliding waypoints are those whose bell is inside the box (|x| < 0.2 + bell radius)
     xs = np.array([line.positions[int(round(e["planned_waypoint"])), 0] for e in rep["collision_events"]])
     assert np.all(np.abs(xs) < 0.2 + 0.2)
@@ -189,8 +194,10 @@ def test_arm_driven_through_a_box_collides(via_file):
 
 def test_same_motion_in_free_space_and_in_a_concave_slot_has_no_collision(free):
     line = _line([-0.15, RAIL_Y + 2.0, 1.0], [0.15, RAIL_Y + 2.0, 1.0], [0, 1, 0], 13, 0.5)
-    rep = free.run(line).report
+    res = free.run(line)
+    rep = res.report
     assert rep["collisions"] == 0 and rep["min_clearance_m"] == rep["clearance_checked_m"]  # nothing near
+    assert np.all(res.clearance["right"][1] == rep["clearance_checked_m"])
     # two walls either side of the pass: their convex hull would contain the bell, the
     # concave triangle mesh does not
     walls = [_box([-0.6, RAIL_Y + 1.2, 0.5], [-0.45, RAIL_Y + 2.4, 1.5]),
