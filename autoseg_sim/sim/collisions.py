@@ -95,6 +95,7 @@ class CollisionChecker:
         self.client = client
         self.margin_m = float(margin_m)
         self._robot_of_body = {int(b): name for name, (b, _) in robots.items()}
+        self._body_of_robot = {name: int(b) for name, (b, _) in robots.items()}
         self._links = {int(b): links for _, (b, links) in robots.items()}
         self._obstacle_of_body = {int(b): name for name, b in obstacles.items()}
         # contacts are kept by the narrow phase up to the breaking threshold (0.02 m by default)
@@ -122,8 +123,8 @@ class CollisionChecker:
         2026-12-25), is not looked at.  The same pairs within the same margin as the ``"robot"``
         contacts of ``contacts()``.
         """
-        ids = {name: b for b, name in self._robot_of_body.items()}
-        pts = p.getClosestPoints(ids[robot_a], ids[robot_b], self.margin_m, physicsClientId=self.client)
+        pts = p.getClosestPoints(self._body_of_robot[robot_a], self._body_of_robot[robot_b], self.margin_m,
+                                 physicsClientId=self.client)
         return any(c[8] < self.margin_m for c in pts)
 
     def contacts(self) -> list[Contact]:
@@ -131,7 +132,6 @@ class CollisionChecker:
         p.performCollisionDetection(physicsClientId=self.client)
         out = []
         seen_pairs = set()
-        clearance = self.checked_distance_m
         by_robot = {name: self.checked_distance_m for name in self._robot_of_body.values()}
         for c in p.getContactPoints(physicsClientId=self.client):
             a, b, la, lb, pos, pos_b, dist = c[1], c[2], c[3], c[4], c[5], c[6], c[8]
@@ -139,7 +139,6 @@ class CollisionChecker:
             if ra is None and rb is None:
                 continue
             if a != b:  # a robot against the body, an obstacle or the other robot
-                clearance = min(clearance, float(dist))
                 for r in (ra, rb):
                     if r is not None:
                         by_robot[r] = min(by_robot[r], float(dist))
@@ -161,6 +160,6 @@ class CollisionChecker:
             out.append(Contact(kind, ra, self._link_name(a, la), other, other_link,
                                (float(pos[0]), float(pos[1]), float(pos[2])), float(dist),
                                (float(pos_b[0]), float(pos_b[1]), float(pos_b[2]))))
-        self.last_clearance_m = clearance
         self.last_clearance_by_robot = by_robot
+        self.last_clearance_m = min(by_robot.values(), default=self.checked_distance_m)
         return out

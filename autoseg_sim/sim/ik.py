@@ -206,10 +206,7 @@ class IKSolver:
 
     def home_for(self, position: np.ndarray) -> np.ndarray:
         """Home pose with the carriage under ``position`` (projected onto the rail axis)."""
-        rail = 0.0
-        if self.rail_axis_world is not None and self.rail_origin_world is not None:
-            rail = float((np.asarray(position, float) - self.rail_origin_world) @ self.rail_axis_world)
-        return self.model.home(rail)
+        return self.model.home(self.rail_coordinate(position))
 
     def enforce_limits(self, q, seed) -> np.ndarray:
         """Bring ``q`` into the joint limits: whole turns nearest ``seed`` for revolute joints, then clip."""

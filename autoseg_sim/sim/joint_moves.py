@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -61,11 +61,12 @@ class RoutedMove:
     route: int | None
 
 
-def route_move(q_from: np.ndarray, q_to: np.ndarray, candidates: Sequence[Sequence[np.ndarray]],
+def route_move(q_from: np.ndarray, q_to: np.ndarray, candidates: Iterable[Sequence[np.ndarray]],
                collides: Callable[[np.ndarray], bool], step: float) -> RoutedMove:
     """The joint move from ``q_from`` to ``q_to``: straight when that is free, else through the first
     of ``candidates`` (each a sequence of via configurations, in the order the robot would pass them)
     whose whole path is free (``path_is_free``).  When none is, the straight move (``free`` False).
+    ``candidates`` may be a generator: none is asked for when the straight move is free.
 
     >>> wall = lambda q: 0.4 < q[0] < 0.6 and q[1] < 0.5        # a wall the arm must go over
     >>> m = route_move(np.zeros(2), np.array([1.0, 0.0]), [[np.array([0.0, 1.0]), np.array([1.0, 1.0])]], wall, 0.05)

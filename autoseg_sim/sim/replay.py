@@ -46,8 +46,8 @@
    skips (cells of the other robot, with its own unreachable waypoints next to them) become
    joint moves as fast as the limits allow; where such a move would touch the body or the robot
    itself it goes round through via poses (``joint_moves``, with ``route_joint_moves``:
-   spray off, reported in ``joint_moves``); over a stretch of only its own unreachable waypoints it keeps the planned pace,
-   passing them by joint interpolation between the reached neighbours (the
+   spray off, reported in ``joint_moves``); over a stretch of only its own unreachable
+   waypoints it keeps the planned pace, passing them by joint interpolation between the reached neighbours (the
    reached trajectory shows the bell where it really is there, spray off).
    The robots run in parallel, each from t = 0: the cycle time is the longest
    robot time.
@@ -710,10 +710,11 @@ class Replayer:
 
     def _choose_pass_rails(self, robot: SimRobot, traj: Trajectory, run: list[int], out: dict[int, IKSolution],
                            free: dict[int, bool] | None) -> None:
-        """``choose_rail_per_pass``: the carriage along the sprayed pass ``run`` (waypoints of one pass in
-        order, ``_pass_runs``; ``_solve_run`` calls this as soon as a pass is solved, so the waypoints
-        after it continue from the choice), each stretch of it reached whole, that needs a slow-down (``time_scaling.uniform_factor`` of its joint path at the planned times
-        above 1) is put on the smooth rail profile, among a few, that needs the least.
+        """``choose_rail_per_pass``: each stretch of reached waypoints of the sprayed pass ``run``
+        (waypoints of one pass in order, ``_pass_runs``) that needs a slow-down (the
+        ``time_scaling.uniform_factor`` of its joint path at the planned times is above 1) is put on
+        the smooth rail profile, among a few, that needs the least.  ``_solve_run`` calls this as
+        soon as a pass is solved, so the waypoints after it continue from the choice.
 
         The rail is the redundant joint: where it steps along a pass (the IK freed the carriage to
         reach a waypoint, or a collision moved it) the carriage accelerates far beyond its limit,
@@ -755,7 +756,7 @@ class Replayer:
         profiles = profiles + [base[0] + d for d in PASS_RAIL_SHIFTS_M]
         found = []
         for j, o in enumerate(profiles):
-            sols = self._solve_at_offset(robot, traj, run, s + o, out)
+            sols = self._solve_at_offset(robot, traj, run, s + o, out, k)
             if sols is not None:
                 found.append((uniform_factor(np.array([x.q for x in sols]), dt, m.velocity, m.acceleration), j, sols))
                 if found[-1][0] <= 1.0 + 1e-9:
@@ -775,11 +776,10 @@ class Replayer:
             return
 
     def _solve_at_offset(self, robot: SimRobot, traj: Trajectory, run: list[int], rail_m: np.ndarray,
-                         out: dict[int, IKSolution]) -> list[IKSolution] | None:
-        """The waypoints ``run`` solved with the carriage at ``rail_m`` (per waypoint), each from the one
-        before (the first from its old solution with the carriage moved), or None when one is not
-        reached or jumps (a revolute joint steps more than ``JUMP_RAD``)."""
-        k = int(np.flatnonzero(np.asarray(robot.model.prismatic, bool))[0])
+                         out: dict[int, IKSolution], k: int) -> list[IKSolution] | None:
+        """The waypoints ``run`` solved with the carriage (joint ``k``) at ``rail_m`` (per waypoint), each
+        from the one before (the first from its old solution with the carriage moved), or None when one
+        is not reached or jumps (a revolute joint steps more than ``JUMP_RAD``)."""
         q = np.array(out[run[0]].q, float)
         q[k] = rail_m[0]
         sols = []
@@ -816,10 +816,7 @@ class Replayer:
 
     def _free_of_body(self, robot: SimRobot, sol: IKSolution) -> bool:
         """No body or self contact for ``robot`` at ``sol.q`` (other robots parked)."""
-        if not self.config.check_collisions:
-            return True
-        robot.ik.set_q(sol.q)
-        return not any(c.robot == robot.name and c.kind in ("body", "self") for c in self.booth.checker.contacts())
+        return not self.config.check_collisions or not self._touches(robot, sol.q)
 
     # ------------------------------------------------------------ the run
     def run(self, trajectory: Trajectory) -> ReplayResult:
@@ -1028,9 +1025,8 @@ class Replayer:
                   for r, seq, sc, ridx, widx in zip(robots, states, scalings, asm.reached_index, asm.wait_index)]
 
         # ---- 6. collisions on the common timeline
-        self._clearance = {}
-        events, coll = self._collisions(tracks) if cfg.check_collisions else ([], {"samples": 0, "colliding": 0,
-                                                                                    "pairs": {}, "kinds": {}})
+        events, coll, clearance = self._collisions(tracks) if cfg.check_collisions else \
+            ([], {"samples": 0, "colliding": 0, "pairs": {}, "kinds": {}}, {})
         booth.park_all()
 
         report = self._report(traj, reached, result_arrays, tracks, gap_masks, assignment, split_cells,
@@ -1045,7 +1041,7 @@ class Replayer:
         report["joint_moves"] = dict(move_stats)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report,
-                            clearance=dict(self._clearance), **result_arrays)
+                            clearance=clearance, **result_arrays)
 
     # ------------------------------------------------------------ subdivision
     def _plan_at(self, traj: Trajectory, pidx: float) -> tuple[float, np.ndarray]:
@@ -1113,8 +1109,9 @@ class Replayer:
         robot.ik.set_q(q)
         return any(c.robot == robot.name and c.kind in ("body", "self") for c in self.booth.checker.contacts())
 
-    def _via_candidates(self, robot: SimRobot, a: _State, b: _State) -> list[list[np.ndarray]]:
-        """Via configurations for a joint move from state ``a`` to ``b``, in the order tried: the bell
+    def _via_candidates(self, robot: SimRobot, a: _State, b: _State):
+        """Via configurations for a joint move from state ``a`` to ``b``, yielded in the order tried (made
+        only when asked for: the straight move is checked first, and most are free): the bell
         backed off along its spray axis by ``via_backoff_m`` at both ends (IK from each end's solution),
         the arm at its parking pose at both ends' rail positions, both (back off, park, park,
         back off), and both with the shoulder and elbow folded to their parking angles first (the
@@ -1137,12 +1134,16 @@ class Replayer:
             return out
 
         ba, bb = backed_off(a), backed_off(b)
+        yield [ba, bb]
         pa, pb = parked(a), parked(b)
-        return [[ba, bb], [pa, pb], [ba, pa, pb, bb], [ba, folded(ba), pa, pb, folded(bb), bb]]
+        yield [pa, pb]
+        yield [ba, pa, pb, bb]
+        yield [ba, folded(ba), pa, pb, folded(bb), bb]
 
     def _route_joint_moves(self, robot: SimRobot, seq: list[_State]) -> tuple[list[_State], dict]:
-        """Route every joint move of ``robot`` between two of its blocks (``_joint_moves``) that would touch the body or the robot itself through the
-        via poses of ``_via_candidates`` (``joint_moves.route_move``), the other robots parked.
+        """Route every joint move of ``robot`` between two of its blocks (``_joint_moves``) that would touch
+        the body or the robot itself through the via poses of ``_via_candidates``
+        (``joint_moves.route_move``), the other robots parked.
 
         Returns the sequence with the via states inserted (spray off, ``via``) and the counts
         ``{"checked", "routed", "unrouted"}`` (unrouted: no candidate is free; the move stays straight).
@@ -1153,17 +1154,19 @@ class Replayer:
         step = self.config.collision_step
         ok = np.array([s_.sol.reached for s_ in seq], bool)
         move_after = dict(zip(*_joint_moves(np.array([s_.pidx for s_ in seq], float), ok)))
+
+        def touches(q: np.ndarray) -> bool:
+            return self._touches(robot, q)
+
         for k, a in enumerate(seq):
             out.append(a)
             if k not in move_after:
                 continue
             b = seq[move_after[k]]
             stats["checked"] += 1
-            touches = lambda q: self._touches(robot, q)  # noqa: E731
-            move = route_move(a.sol.q, b.sol.q, [], touches, step)
-            if move.free:
-                continue
             move = route_move(a.sol.q, b.sol.q, self._via_candidates(robot, a, b), touches, step)
+            if move.route == -1:
+                continue
             if not move.free:
                 stats["unrouted"] += 1
                 continue
@@ -1323,11 +1326,14 @@ class Replayer:
 
     # ------------------------------------------------------------ collisions
     def _collisions(self, tracks: list[RobotTrack]):
+        """Contacts of all robots at once on their common timeline (module doc, step 6).  Returns the
+        events (the first few contacts), the counts for the report, and each working robot's clearance
+        ``name -> (time_s, clearance_m)`` at every sample (``ReplayResult.clearance``)."""
         cfg = self.config
         robots = self.booth.robots
         ts = sample_times([(tr.time_s, tr.q) for tr in tracks], cfg.collision_step)
         if len(ts) == 0:
-            return [], {"samples": 0, "colliding": 0, "pairs": {}, "kinds": {}}
+            return [], {"samples": 0, "colliding": 0, "pairs": {}, "kinds": {}}, {}
         Q = []
         for tr in tracks:
             if len(tr.time_s) == 0:
@@ -1374,11 +1380,11 @@ class Replayer:
                     d.update(time_s=float(t), waypoint=int(tr.reached_index[j]),
                              planned_waypoint=float(tr.planned_index[j]))
                     events.append(d)
-        self._clearance = {tr.name: (ts.copy(), per_robot[tr.name]) for tr in tracks if len(tr.time_s)}
+        per_track = {tr.name: (ts.copy(), per_robot[tr.name]) for tr in tracks if len(tr.time_s)}
         return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
                         **{f"colliding_{k}": int(v) for k, v in by_kind.items()},
                         "min_clearance_m": float(clearance.min()) if len(clearance) else None,
-                        "clearance_checked_m": float(self.booth.checker.checked_distance_m)}
+                        "clearance_checked_m": float(self.booth.checker.checked_distance_m)}, per_track
 
     # ------------------------------------------------------------ report
     def _joint_margin(self, tracks) -> float:

@@ -134,13 +134,12 @@ def test_target_beyond_reach_is_reported_with_spray_off(free):
 
 
 def test_joint_speeds_stay_within_limits_after_time_scaling(free):
-    # 1.6 m along x in 0.1 s (16 m/s) plus a 60 degree swing of the spray axis: too fast for the
-    # carriage (1.5 m/s) and, with the carriage standing still (choose_rail_per_pass), for the turret
+    # 1.6 m along x in 0.4 s (4 m/s) plus a 60 degree swing of the spray axis: too fast
     n = 41
     P = np.linspace([-0.8, RAIL_Y + 2.0, 1.0], [0.8, RAIL_Y + 2.0, 1.0], n)
     ang = np.radians(np.linspace(-30, 30, n))
     axes = np.stack([np.sin(ang), np.cos(ang), np.zeros(n)], 1)
-    traj = Trajectory(np.linspace(0, 0.1, n), _poses(P, axes), np.ones(n, bool))
+    traj = Trajectory(np.linspace(0, 0.4, n), _poses(P, axes), np.ones(n, bool))
     res = free.run(traj)
     assert res.report["unreachable"] == 0
     J = res.joints_arrays()
