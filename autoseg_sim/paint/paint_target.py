@@ -11,6 +11,17 @@ normal -- a face glimpsed only edge-on, through a slit, cannot be painted --
 and the segment viewpoint -> centroid must not cross the surface.  Hidden faces then neither count against the score nor take part
 in the transfer efficiency.
 
+With ``floor`` (the ``[paint_target]`` default) the body stands on a floor at
+the height of its lowest point and the viewpoints below it are left out, so a
+face seen only from below (the underbody) is not paint target: on a paint line
+the body rides on a skid, its underbody is sealed rather than sprayed, and the
+exterior bells cannot get under it (the robots' rails stand on that floor, see
+``sim.booth``).  On the shared TORCS car export this takes the flat car bottom
+(7.7 m^2, its ``CARBOTTOM`` part) out of the 30.4 m^2 seen from all round: 22.8
+m^2 remain, and the sprayed waypoints the robots could not reach there were 86 %
+of all they missed (8,839 of 10,295 at most 10 cm above the floor, the bell
+pointing up; measured 2026-12-25).
+
 Example
 -------
 >>> import numpy as np
@@ -49,6 +60,7 @@ class PaintTargetConfig(ConfigTable):
     two_sided : a face also counts when its back is seen (for exports with unreliable winding;
         default False)
     max_view_angle_deg : largest angle between a face normal and the view that counts (default 80)
+    floor : the body stands on a floor at its lowest point, no view from below it (default True)
     """
 
     section = "paint_target"
@@ -65,6 +77,10 @@ class PaintTargetConfig(ConfigTable):
     max_view_angle_deg: float = field(default=80.0, metadata={
         "gt": 0.0, "max": 90.0, "unit": "deg", "doc": "largest angle between a face normal and a view that "
                                                       "counts (a face seen edge-on cannot be painted)"})
+    floor: bool = field(default=True, metadata={
+        "doc": "the body stands on a floor at the height of its lowest point and no viewpoint lies below it, so "
+               "the underbody, seen only from below, is not painted (on a paint line the body rides on a skid "
+               "and the exterior bells cannot get under it)"})
 
 
 @dataclass(frozen=True)
@@ -85,7 +101,8 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 
 
 def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, distance_factor: float = 2.0,
-                 two_sided: bool = False, max_view_angle_deg: float = 80.0, gap_m: float = 1e-4) -> PaintTarget:
+                 two_sided: bool = False, max_view_angle_deg: float = 80.0, floor: bool = False,
+                 gap_m: float = 1e-4) -> PaintTarget:
     """Faces to be painted and a small report.
 
     Parameters
@@ -96,12 +113,14 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
     distance_factor : sphere radius / bounding-sphere radius (> 1)
     two_sided : count a face seen from its back too
     max_view_angle_deg : a view counts when within this angle of the face normal, degrees
+    floor : leave out the viewpoints below the body's lowest point (module doc; default False here, the
+        ``[paint_target]`` table's default is True)
     gap_m : length before the centroid left untested (a face does not hide itself), m
 
     Returns
     -------
     PaintTarget with ``report`` keys: mode, faces, target_faces, area_m2, target_area_m2,
-    painted_area_fraction, views.
+    painted_area_fraction, views (those looked from), floor.
     """
     if mode not in MODES:
         raise InputError(f"paint target mode must be one of {', '.join(MODES)}, got {mode!r}")
@@ -122,6 +141,9 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
         center = 0.5 * (surface.bounds[0] + surface.bounds[1])
         radius = 0.5 * max(surface.diagonal, 1e-9) * distance_factor
         points = center + radius * fibonacci_sphere(n_views)
+        if floor:  # none under the floor the body stands on
+            points = points[points[:, 2] >= surface.bounds[0, 2]]
+            n_views = len(points)
         caster = RayCaster(surface)
         C = np.asarray(surface.face_centroids)
         N = np.asarray(surface.face_normals)
@@ -150,6 +172,7 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
         "target_area_m2": tgt,
         "painted_area_fraction": tgt / total if total > 0 else 0.0,
         "views": n_views,
+        "floor": bool(floor and mode != "all"),
     }
     mask.setflags(write=False)
     return PaintTarget(face_mask=mask, report=report)
@@ -158,4 +181,5 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
 def paint_target_from_config(surface: Surface, config: PaintTargetConfig) -> PaintTarget:
     """``paint_target`` with the options of a ``[paint_target]`` table."""
     return paint_target(surface, config.mode, views=config.views, distance_factor=config.distance_factor,
-                        two_sided=config.two_sided, max_view_angle_deg=config.max_view_angle_deg)
+                        two_sided=config.two_sided, max_view_angle_deg=config.max_view_angle_deg,
+                        floor=config.floor)

@@ -47,12 +47,38 @@ def test_plates_hidden_and_seen():
     t = paint_target(s, "visible", views=200)
     assert t.face_mask[:a].all() and t.face_mask[b:].all()
     assert not t.face_mask[a:b].any()
+    # the downward plate is the lowest part: with a floor there, nothing sees it from below
+    on_floor = paint_target(s, "visible", views=200, floor=True)
+    assert on_floor.face_mask[:a].all() and not on_floor.face_mask[a:].any()
+    assert on_floor.report["floor"] and 0 < on_floor.report["views"] < 200
     # seen edge-on through the slit from some viewpoint: counts only if grazing views are allowed
     grazing = paint_target(s, "visible", views=1000, max_view_angle_deg=90.0)
     assert grazing.face_mask[a:b].mean() > 0.5
     # with two_sided the big plate's back hides nothing more, the downward plate stays seen
     both = paint_target(s, "visible", views=200, two_sided=True)
     assert both.face_mask[:a].all() and both.face_mask[b:].all()
+
+
+def test_a_floor_hides_what_is_seen_only_from_below():
+    s = Surface(*sphere(1.0, 0.2))
+    n_z = s.face_normals[:, 2]
+    free = paint_target(s, "visible")
+    assert free.face_mask.all() and not free.report["floor"]
+    t = paint_target(s, "visible", floor=True)
+    # viewpoints at or above the sphere's lowest point see every face that looks sideways or up ...
+    assert t.face_mask[n_z >= 0.0].all()
+    # ... and none that looks down within 5.7 degrees of the vertical: from the floor's height at
+    # most 0.1 of its normal points outwards, under the 80 degree view limit (cos 80 = 0.17)
+    low = n_z < -0.995
+    assert low.sum() >= 5 and not t.face_mask[low].any()
+    assert t.report["target_area_m2"] < free.report["target_area_m2"]
+
+
+def test_config_floor_is_on_by_default():
+    down = centered_plate(0.4, 0.4, 0.05, z=0.0, jitter=0.0, flip=True)
+    assert PaintTargetConfig().floor
+    assert not paint_target_from_config(down, PaintTargetConfig()).face_mask.any()
+    assert paint_target_from_config(down, PaintTargetConfig.from_mapping({"floor": False})).face_mask.all()
 
 
 def test_config_table_and_bad_values():
@@ -90,3 +116,8 @@ def test_torcs_car_interior_is_not_paint_target(shared_meshes):
     for inside in ("STEERINGWHEEL", "SEATLEFT", "DRIVERPART2HELMET", "COCKPITINSIDEFLOOR", "ROOFINSIDE"):
         assert seen(inside) < 0.05, inside
     assert 0.3 < t.report["painted_area_fraction"] < 0.9
+    # on the floor (the [paint_target] default) the flat car bottom is seen only at its rim
+    t = paint_target(s, "visible", floor=True)
+    assert seen("MAINBODY") > 0.95 and seen("WIFRONT") > 0.95 and seen("CARBOTTOM") < 0.2
+    for inside in ("STEERINGWHEEL", "SEATLEFT", "COCKPITINSIDEFLOOR"):
+        assert seen(inside) < 0.05, inside
