@@ -826,7 +826,7 @@ class Replayer:
         step 2).  Where that replay is not free of collisions (a robot would touch the other after
         the schedule, their arms reaching over the same part at once as over a small dome, or the
         body), the replay with every cell given whole is made too, and the one with fewer colliding
-        samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 219 samples,
+        samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 103 samples,
         the whole cells in 294, and the halves paint better (cv 0.065 against 0.072).
         ``report["midplane"]`` says which, and why.
         """

@@ -87,7 +87,12 @@ CHUNK = 256
 #: 65 us a sample here on a shared machine).
 SAMPLE_BUDGET = 20.0
 #: ... plus this many samples, for short timelines whose conflicts are long against them.
-SAMPLE_BUDGET_FLOOR = 100_000
+#: ``sphere_cap``, whose two arms meet over the dome pass after pass, needs 262k samples for its
+#: halves (its timeline is short): at 100k it ran out with 219 touching samples left, at 1M it
+#: finishes with 103 left that no wait parts (the same as with no limit), cycle 56.2 -> 59.1 s, the
+#: film the same.  The replay's callback asks for the two robots' closest points only (about 40 us
+#: a sample), so the floor costs at most about 40 s, whatever the body (measured 2026-12-25).
+SAMPLE_BUDGET_FLOOR = 1_000_000
 
 Contact = Callable[[np.ndarray, np.ndarray], np.ndarray]
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from autoseg_sim.sim import schedule
 from autoseg_sim.sim.schedule import START, held_timeline, sample_times, schedule_apart, shifted_times
@@ -159,3 +160,18 @@ def test_a_robot_that_may_stop_nowhere_starts_later():
     assert 0.2 <= s.waits[0].duration_s <= 0.2 + 0.01 + 1e-9 and s.residual == ()
     assert _min_gap(s, [(ta, qa), (tb, qb)]) >= GAP - 1e-6
     np.testing.assert_allclose(s.time_s[s.waits[0].robot], ta + s.waits[0].duration_s)
+
+
+@pytest.mark.slow
+def test_the_search_finishes_on_sphere_cap_and_parts_most_contacts():
+    # the two arms meet over the small dome pass after pass: the search for waits must not run out of
+    # its budget there (it did with a floor of 100k samples, with 219 touching samples left),
+    # and what it parts must be most of what the robots touch unscheduled
+    import autoseg_sim
+
+    runs = {on: autoseg_sim.run("sphere_cap", config={"robot": {"schedule_robots": on}}, recording=False)
+            for on in (True, False)}
+    sched, free = runs[True].score["robot"], runs[False].score["robot"]
+    assert not sched["schedule_exhausted"] and sched["schedule_waits"] > 0
+    assert free["schedule_waits"] == 0 and free["collisions_robot"] > 0
+    assert sched["collisions_robot"] <= 0.5 * free["collisions_robot"]
