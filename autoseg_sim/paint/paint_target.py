@@ -12,7 +12,8 @@ and the segment viewpoint -> centroid must not cross the surface.  Hidden faces 
 in the transfer efficiency.
 
 With ``floor`` (the ``[paint_target]`` default) the body stands on a floor at
-the height of its lowest point and the viewpoints below it are left out, so a
+the height of its lowest point (z is up, as in the booth) and the viewpoints
+below it are left out, so a
 face seen only from below (the underbody) is not paint target: on a paint line
 the body rides on a skid, its underbody is sealed rather than sprayed, and the
 exterior bells cannot get under it (the robots' rails stand on that floor, see

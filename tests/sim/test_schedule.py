@@ -1,4 +1,5 @@
-"""Scheduling two robots apart (pure arrays, point "robots" on a line with analytic answers)."""
+"""Scheduling two robots apart (pure arrays, point "robots" on a line with analytic answers; one slow
+end-to-end case, the two arms over the ``sphere_cap`` dome)."""
 from __future__ import annotations
 
 import numpy as np
