@@ -13,15 +13,14 @@ in the transfer efficiency.
 
 With ``floor`` (the ``[paint_target]`` default) the body stands on a floor at
 the height of its lowest point (z is up, as in the booth) and the viewpoints
-below it are left out, so a
-face seen only from below (the underbody) is not paint target: on a paint line
-the body rides on a skid, its underbody is sealed rather than sprayed, and the
-exterior bells cannot get under it (the robots' rails stand on that floor, see
-``sim.booth``).  On the shared TORCS car export this takes the flat car bottom
-(7.7 m^2, its ``CARBOTTOM`` part) out of the 30.4 m^2 seen from all round: 22.8
-m^2 remain, and the sprayed waypoints the robots could not reach there were 86 %
-of all they missed (8,839 of 10,295 at most 10 cm above the floor, the bell
-pointing up; measured 2026-12-25).
+below it are left out, so a face seen only from below (the underbody) is not
+paint target: on a paint line the body rides on a skid, its underbody is
+sealed rather than sprayed, and the exterior bells cannot get under it (the
+robots' rails stand on that floor, see ``sim.booth``).  On the shared TORCS car
+export this takes the flat car bottom (7.7 m^2, its ``CARBOTTOM`` part) out of
+the 30.4 m^2 seen from all round, leaving 22.8 m^2.  Of the 10,295 sprayed
+waypoints the robots could not reach on it before, 8,839 (86 %) lay at most
+10 cm above the floor with the bell pointing up (measured 2026-12-25).
 
 Example
 -------

@@ -102,10 +102,8 @@ class CollisionChecker:
         #: distances are seen up to this (m): a clearance at least this large is reported as this
         self.checked_distance_m = max(0.02, self.margin_m + 0.01)
         p.setPhysicsEngineParameter(contactBreakingThreshold=self.checked_distance_m, physicsClientId=client)
-        #: smallest robot-obstacle or robot-robot distance of the last ``contacts()`` call, at most
-        #: ``checked_distance_m``
-        self.last_clearance_m = self.checked_distance_m
-        #: the same per robot: robot name -> its smallest distance to an obstacle or the other robot
+        #: robot name -> its smallest distance to an obstacle or the other robot at the last
+        #: ``contacts()`` call, at most ``checked_distance_m``
         self.last_clearance_by_robot = {name: self.checked_distance_m for name in self._robot_of_body.values()}
 
     def _link_name(self, body: int, link: int) -> str:
@@ -161,5 +159,4 @@ class CollisionChecker:
                                (float(pos[0]), float(pos[1]), float(pos[2])), float(dist),
                                (float(pos_b[0]), float(pos_b[1]), float(pos_b[2]))))
         self.last_clearance_by_robot = by_robot
-        self.last_clearance_m = min(by_robot.values(), default=self.checked_distance_m)
         return out

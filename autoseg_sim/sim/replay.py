@@ -1346,14 +1346,12 @@ class Replayer:
         for r, Qr in zip(robots, Q):  # a robot without work stays parked
             if Qr is None:
                 r.ik.set_q(r.model.park())
-        clearance = np.full(len(ts), self.booth.checker.checked_distance_m)
         per_robot = {r.name: np.full(len(ts), self.booth.checker.checked_distance_m) for r in robots}
         for s, t in enumerate(ts):
             for r, Qr in zip(robots, Q):
                 if Qr is not None:
                     r.ik.set_q(Qr[s])
             contacts = self.booth.checker.contacts()
-            clearance[s] = self.booth.checker.last_clearance_m
             for name, d in self.booth.checker.last_clearance_by_robot.items():
                 per_robot[name][s] = d
             if not contacts:
@@ -1383,7 +1381,7 @@ class Replayer:
         per_track = {tr.name: (ts.copy(), per_robot[tr.name]) for tr in tracks if len(tr.time_s)}
         return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
                         **{f"colliding_{k}": int(v) for k, v in by_kind.items()},
-                        "min_clearance_m": float(clearance.min()) if len(clearance) else None,
+                        "min_clearance_m": float(min(d.min() for d in per_robot.values())),
                         "clearance_checked_m": float(self.booth.checker.checked_distance_m)}, per_track
 
     # ------------------------------------------------------------ report
