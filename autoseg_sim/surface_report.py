@@ -87,8 +87,18 @@ def surface_report(surface: Surface, *, scene: Any = None, curvature: Any = None
             areas = np.bincount(inv.reshape(-1), weights=surface.face_areas, minlength=len(names))
             report["panels"] = {str(n): float(a) for n, a in zip(names, areas)}
     if paint_target is not None:
-        report["paint_target"] = dict(paint_target.report)
+        report["paint_target"] = paint_target_report(paint_target, surface, scene)
     return report
+
+
+def paint_target_report(paint_target: Any, surface: Surface, scene: Any = None) -> dict[str, Any]:
+    """The ``PaintTarget``'s report, with ``no_room_panels`` (the area in m^2 without room for the
+    bell, by the scene's panel label, largest first) when the scene has panel labels."""
+    out = dict(paint_target.report)
+    labels = getattr(scene, "panel_labels", None) if scene is not None else None
+    if labels is not None and len(labels) == surface.n_faces and out.get("bell_room_m", 0) > 0:
+        out["no_room_panels"] = paint_target.no_room_by_panel(labels, surface.face_areas)
+    return out
 
 
 def _fmt(x: float, unit: str = "") -> str:
@@ -128,4 +138,9 @@ def format_surface_report(r: Mapping[str, Any]) -> str:
         pt = r["paint_target"]
         lines.append(f"paint target {pt['mode']}: {pt['target_faces']} of {pt['faces']} faces, "
                      f"{pt['painted_area_fraction'] * 100:.1f}% of the area")
+        if pt.get("no_room_faces"):
+            parts = pt.get("no_room_panels") or {}
+            named = "; " + ", ".join(f"{k} {v:.2f}" for k, v in list(parts.items())[:6]) if parts else ""
+            lines.append(f"no room      {pt['no_room_area_m2']:.2f} m^2 seen but without room for the bell "
+                         f"({pt['bell_room_m']:g} m), not planned{named}")
     return "\n".join(lines)

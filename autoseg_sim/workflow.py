@@ -71,7 +71,7 @@ def paint_target_for(job: Job):
 
     cached = job.__dict__.get("_paint_target")
     if cached is None:
-        cached = paint_target_from_config(job.surface, job.config.paint_target)
+        cached = paint_target_from_config(job.surface, job.config.paint_target, job.config.spray.standoff_m)
         object.__setattr__(job, "_paint_target", cached)  # a cache of the frozen job's own inputs
     return cached
 
@@ -324,6 +324,7 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     thickness.npz, score.json, joints.npz, recording.rrd, thickness.png and cells.png.
     ``planned``: the ``plan_step`` result when the caller has it already.  Returns the score."""
     from .paint_simulation import simulate_paint
+    from .surface_report import paint_target_report
 
     rec_cfg = job.config.recording
     if planned is None:
@@ -335,7 +336,7 @@ def simulate_step(job: Job, rd: RunDir, *, planner: str | None = None, use_robot
     doc = dict(sim.score)
     doc["planner"] = planned.planner
     doc["scene"] = scene_info(job)
-    doc["paint_target"] = dict(pt.report)
+    doc["paint_target"] = paint_target_report(pt, job.surface, job.scene)
     doc["worst_pass_geodesic_curvature_per_m"] = max(
         (abs(p["mean_geodesic_curvature_per_m"]) for p in planned.doc.get("passes", [])), default=0.0)
     doc["geodesic_curvature_limit_per_m"] = planned.doc.get("parameters", {}).get("geodesic_curvature_limit_per_m")

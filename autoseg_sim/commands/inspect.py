@@ -36,7 +36,7 @@ def build_report(job) -> dict:
     from ..paint.paint_target import paint_target_from_config
     from ..surface_report import surface_report
 
-    pt = paint_target_from_config(job.surface, job.config.paint_target)
+    pt = paint_target_from_config(job.surface, job.config.paint_target, job.config.spray.standoff_m)
     report = surface_report(job.surface, scene=job.scene, paint_target=pt)
     return report, pt
 

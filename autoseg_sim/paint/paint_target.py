@@ -22,6 +22,27 @@ the 30.4 m^2 seen from all round, leaving 22.8 m^2.  Of the 10,295 sprayed
 waypoints the robots could not reach on it before, 8,839 (86 %) lay at most
 10 cm above the floor with the bell pointing up (measured 2026-12-25).
 
+With ``bell_room_m`` (the ``[paint_target]`` default 0.1 m) a face is paint
+target only where the bell fits in front of it (``bell_room``): the spray
+axis along the face normal, from the standoff to ``bell_length_m`` (0.25 m)
+behind it, keeps at least ``bell_room_m`` from every part of the surface.
+The bell of ``robots/painter7.urdf`` is a housing of 8 cm radius reaching
+24 cm behind its cup; with the robots' 2 cm collision margin that is 0.1 m
+of air around the axis.  A face without that room -- the inside of a grille,
+the underside of a rear wing a hand's width above the deck, the wheels in
+their arches -- cannot be sprayed by a bell held square to it: painting it
+would put the bell into the body.  Such faces are reported
+(``no_room_faces``, ``no_room_area_m2``; the surface report and score.json
+name the parts) and left to a smaller applicator or a touch-up, not planned.
+On the shared TORCS car export this is 5.0 of the 22.8 m^2 seen from above
+the floor (the largest, by the artist's parts: main body beside the wing and
+in the arches 0.86 m^2, wheel inner plates 0.57, rear-wing underside 0.56,
+wheel rims 0.52, diffuser 0.31, grille inside 0.28); before, 4,510 of
+its 35,468 sprayed waypoints put the bell within 5 cm of the surface, most
+of them there (measured 2026-12-25).  No face of the built-in scenes, nor of
+the shared CGAL sheet, lacks the room; 6.7 % of the Utah teapot does (inside
+the handle, under the spout).
+
 Example
 -------
 >>> import numpy as np
@@ -61,6 +82,8 @@ class PaintTargetConfig(ConfigTable):
         default False)
     max_view_angle_deg : largest angle between a face normal and the view that counts (default 80)
     floor : the body stands on a floor at its lowest point, no view from below it (default True)
+    bell_room_m : air the bell needs around the spray axis in front of a face, m (default 0.1; 0: no test)
+    bell_length_m : how far behind the standoff point that air is needed, m (default 0.25)
     """
 
     section = "paint_target"
@@ -81,14 +104,33 @@ class PaintTargetConfig(ConfigTable):
         "doc": "the body stands on a floor at the height of its lowest point and no viewpoint lies below it, so "
                "the underbody, seen only from below, is not painted (on a paint line the body rides on a skid "
                "and the exterior bells cannot get under it)"})
+    bell_room_m: float = field(default=0.1, metadata={
+        "min": 0.0, "max": 1.0, "unit": "m", "doc": "a face is painted only where the spray axis in front of it, "
+                                                    "from the standoff to bell_length_m behind it, keeps this far "
+                                                    "from the surface (the bell's 8 cm housing and a 2 cm margin); "
+                                                    "0: no test"})
+    bell_length_m: float = field(default=0.25, metadata={
+        "min": 0.0, "max": 5.0, "unit": "m", "doc": "how far behind the standoff point the bell needs "
+                                                    "bell_room_m of air (the bell's housing is 0.24 m long)"})
 
 
 @dataclass(frozen=True)
 class PaintTarget:
-    """face_mask (m,) bool: faces to paint; report: counts and areas for the surface report."""
+    """face_mask (m,) bool: faces to paint; no_room (m,) bool: faces seen but without room for the
+    bell (``bell_room``), not in ``face_mask``; report: counts and areas for the surface report."""
 
     face_mask: np.ndarray
     report: dict[str, Any]
+    no_room: np.ndarray | None = None
+
+    def no_room_by_panel(self, labels, areas) -> dict[str, float]:
+        """Area (m^2) of the faces without room for the bell, by panel label (largest first)."""
+        if self.no_room is None or not self.no_room.any():
+            return {}
+        names, inv = np.unique(np.asarray(labels)[self.no_room], return_inverse=True)
+        w = np.bincount(inv.reshape(-1), weights=np.asarray(areas)[self.no_room], minlength=len(names))
+        order = np.argsort(-w, kind="stable")
+        return {str(names[i]): float(w[i]) for i in order}
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:
@@ -100,9 +142,63 @@ def fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
 
 
+def bell_room(surface: Surface, faces, standoff_m: float, room_m: float, length_m: float = 0.25, *,
+              caster: RayCaster | None = None, back: bool = False) -> np.ndarray:
+    """Is there room for the bell in front of each of ``faces``?
+
+    The spray axis of a bell held square to a face runs along its normal; the
+    bell stands ``standoff_m`` out and its housing reaches ``length_m``
+    further back.  A face has room when every point of that stretch (sampled
+    at most ``room_m / 2`` apart) is at least ``room_m`` from the surface.
+
+    Parameters
+    ----------
+    surface : the body (every face counts as an obstacle)
+    faces : (k,) int64 face indices
+    standoff_m : bell-to-surface distance, m (> room_m, or the face itself would be too close)
+    room_m : the air needed around the axis, m (> 0)
+    length_m : the stretch behind the standoff point, m (>= 0)
+    caster : a ``RayCaster`` of ``surface`` to reuse
+    back : along the back of each face instead (``-normal``)
+
+    Returns
+    -------
+    (k,) bool
+
+    Example
+    -------
+    >>> from autoseg_sim.geometry.primitives import plane
+    >>> V, F = plane(1.0, 1.0, 0.1)                            # a 1 m plate at z = 0
+    >>> V2 = V + [0.0, 0.0, 0.25]                              # a second plate 0.25 m above it
+    >>> s = Surface(np.r_[V, V2], np.r_[F, F + len(V)])
+    >>> ok = bell_room(s, np.arange(len(F)), 0.2, 0.1)        # the lower plate's faces, bell upwards
+    >>> bool(ok.any())                                         # 0.05 m of air at the standoff: none
+    False
+    """
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1)
+    if not 0.0 < room_m < standoff_m:
+        raise InputError(f"bell room must be in (0, standoff {standoff_m:g} m), got {room_m:g} m")
+    if not length_m >= 0.0:
+        raise InputError(f"bell length must be >= 0 m, got {length_m:g} m")
+    if len(faces) == 0:
+        return np.zeros(0, dtype=bool)
+    caster = RayCaster(surface) if caster is None else caster
+    C = np.asarray(surface.face_centroids)[faces]
+    N = np.asarray(surface.face_normals)[faces] * (-1.0 if back else 1.0)
+    n_steps = max(1, int(math.ceil(length_m / (0.5 * room_m)))) if length_m > 0 else 0
+    ok = np.ones(len(faces), dtype=bool)
+    for t in standoff_m + np.linspace(0.0, length_m, n_steps + 1):
+        todo = np.flatnonzero(ok)
+        if len(todo) == 0:
+            break
+        ok[todo[caster.distance(C[todo] + t * N[todo]) < room_m]] = False
+    return ok
+
+
 def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, distance_factor: float = 2.0,
                  two_sided: bool = False, max_view_angle_deg: float = 80.0, floor: bool = False,
-                 gap_m: float = 1e-4) -> PaintTarget:
+                 gap_m: float = 1e-4, standoff_m: float | None = None, bell_room_m: float = 0.0,
+                 bell_length_m: float = 0.25) -> PaintTarget:
     """Faces to be painted and a small report.
 
     Parameters
@@ -116,15 +212,23 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
     floor : leave out the viewpoints below the body's lowest point (module doc; default False here, the
         ``[paint_target]`` table's default is True)
     gap_m : length before the centroid left untested (a face does not hide itself), m
+    standoff_m : the bell's standoff, m (needed with ``bell_room_m``)
+    bell_room_m : leave out the faces without this much room for the bell (``bell_room``), m; 0 (the
+        default here; the ``[paint_target]`` table's is 0.1): no test
+    bell_length_m : see ``bell_room``
 
     Returns
     -------
     PaintTarget with ``report`` keys: mode, faces, target_faces, area_m2, target_area_m2,
-    painted_area_fraction, views (those looked from), floor.
+    painted_area_fraction, views (those looked from), floor, bell_room_m, no_room_faces,
+    no_room_area_m2.
     """
     if mode not in MODES:
         raise InputError(f"paint target mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if bell_room_m > 0 and standoff_m is None:
+        raise InputError("paint target bell_room_m needs the standoff")
     m = surface.n_faces
+    caster = None
     areas = surface.face_areas
     if mode == "all":
         mask = np.ones(m, bool)
@@ -162,6 +266,15 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
                 continue
             blocked = caster.segment_blocked(np.broadcast_to(vp, (len(todo), 3)), C[todo], gap_m)
             mask[todo[~blocked]] = True
+    no_room = np.zeros(m, bool)
+    if bell_room_m > 0:
+        seen = np.flatnonzero(mask & (areas > 0))
+        ok = bell_room(surface, seen, float(standoff_m), float(bell_room_m), float(bell_length_m), caster=caster)
+        if two_sided:  # the back may be the painted side
+            ok[~ok] = bell_room(surface, seen[~ok], float(standoff_m), float(bell_room_m), float(bell_length_m),
+                                caster=caster, back=True)
+        no_room[seen[~ok]] = True
+        mask &= ~no_room
     total = float(areas.sum())
     tgt = float(areas[mask].sum())
     report = {
@@ -173,13 +286,22 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
         "painted_area_fraction": tgt / total if total > 0 else 0.0,
         "views": n_views,
         "floor": bool(floor and mode != "all"),
+        "bell_room_m": float(bell_room_m),
+        "no_room_faces": int(no_room.sum()),
+        "no_room_area_m2": float(areas[no_room].sum()),
     }
     mask.setflags(write=False)
-    return PaintTarget(face_mask=mask, report=report)
+    no_room.setflags(write=False)
+    return PaintTarget(face_mask=mask, report=report, no_room=no_room)
 
 
-def paint_target_from_config(surface: Surface, config: PaintTargetConfig) -> PaintTarget:
-    """``paint_target`` with the options of a ``[paint_target]`` table."""
+def paint_target_from_config(surface: Surface, config: PaintTargetConfig, standoff_m: float) -> PaintTarget:
+    """``paint_target`` with the options of a ``[paint_target]`` table and the bell's standoff (m,
+    ``[spray] standoff_m``)."""
+    if config.bell_room_m > 0 and not config.bell_room_m < standoff_m:
+        raise InputError(f"[paint_target] bell_room_m must be smaller than [spray] standoff_m ({standoff_m:g} m), "
+                         f"got {config.bell_room_m:g}")
     return paint_target(surface, config.mode, views=config.views, distance_factor=config.distance_factor,
                         two_sided=config.two_sided, max_view_angle_deg=config.max_view_angle_deg,
-                        floor=config.floor)
+                        floor=config.floor, standoff_m=standoff_m, bell_room_m=config.bell_room_m,
+                        bell_length_m=config.bell_length_m)

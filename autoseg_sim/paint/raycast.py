@@ -90,6 +90,14 @@ class RayCaster:
         self.rays_cast += len(si)
         return out.numpy().astype(bool)
 
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(k,) float: distance of each point (k, 3) to the nearest point of the surface, metres."""
+        P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(P) == 0:
+            return np.zeros(0)
+        Q = np.ascontiguousarray(P - self.origin, dtype=np.float32)
+        return self._scene.compute_distance(self._o3c.Tensor(Q)).numpy().astype(np.float64)
+
     def first_hit(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First hit along each ray: (t (k,) in units of ``|direction|``, inf on a miss; face (k,) int64, -1 on a miss)."""
         origins = np.asarray(origins, dtype=np.float64)
