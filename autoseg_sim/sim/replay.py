@@ -41,7 +41,9 @@
    (``flow_scale`` of the reached trajectory), so its dwell and film stay as planned,
    within the bell's flow range (``bell_flow_min_cm3_min``..``bell_flow_max_cm3_min``
    around the nominal ``[spray]`` flow; a pass that would need less flow than the bell
-   gives is painted at the bell's lowest flow and reported as not held).  Without it,
+   gives is painted at the bell's lowest flow and reported as not held; on its segments
+   that would still get more than ``OVERDOSE_CUT`` times their planned dwell the spray is
+   turned off).  Without it,
    ``time_scaling.time_scale`` slows any segment where the limits need it.  Segments the robot
    skips (cells of the other robot, with its own unreachable waypoints next to them) become
    joint moves as fast as the limits allow; where such a move would touch the body or the robot
@@ -126,6 +128,16 @@ PASS_RAIL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3)
 #: just after the state the move starts from, before any planned waypoint after it.
 VIA_EPS = 1e-4
 
+#: A pass the robot cannot hold even at the bell's lowest flow (``flow_limited``) is slowed where the
+#: limits need it; on a segment whose dwell (time x relative flow) comes out more than this many times
+#: the planned one, the spray is turned off instead.  A segment's paint spreads over the pattern
+#: (15 cm and more along the pass): leaving out a 1.5 cm segment takes about a tenth off the film
+#: under it, while painting it at r times its dwell adds (r - 1) tenths, so past r = 2 the thin
+#: spot is the smaller error.  On ``focus`` at 0.04 m, flow-limited fragments of 6-8 cm crawled at
+#: 0.01-0.04 m/s for 0.3-0.7 s with the spray on (five times the planned dwell), each a spot 10-16
+#: um over a 40 um target.  Cut segments are reported (``overdose_cut_length_m``).
+OVERDOSE_CUT = 2.0
+
 
 def _arm_step(robot: "SimRobot", q: np.ndarray, q_prev: np.ndarray) -> float:
     """Largest revolute-joint step from ``q_prev`` to ``q``, rad."""
@@ -141,7 +153,7 @@ class _State:
     t_plan: float          # planned time, seconds
     T_plan: np.ndarray     # planned world_from_tool (4, 4)
     sol: IKSolution
-    spray: bool            # planned spray state
+    spray: bool            # planned spray state (off where the time scaling cuts an overdose, OVERDOSE_CUT)
     cell: int
     pass_id: int
     untracked_before: bool = False  # the segment ending here is not tracked within tolerance
@@ -1232,11 +1244,13 @@ class Replayer:
         flow_of = {key: float(f) for key, f in zip(keys, flow)}
         for s_ in seq:  # every state of a scaled pass paints at its pass's flow
             s_.flow = flow_of.get((s_.cell, s_.pass_id), 1.0)
+        cut = _cut_overdose(seq_ok, sc.dt_s, sc.planned_dt_s, pass_of_seg, flow, held_pass) if len(keys) \
+            else np.zeros(0)
         records = [{"robot": r.name, "cell": int(c), "pass": int(pp), "speed_factor": float(kf),
                     "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
                     "held": bool(hp and abs(kf * f - 1.0) <= 1e-6),
-                    "sprayed_length_m": float(length)}
-                   for (c, pp), kf, f, length, hp in zip(keys, sc.pass_factor, flow, lengths, held_pass)
+                    "sprayed_length_m": float(length), "cut_length_m": float(cut[p])}
+                   for p, ((c, pp), kf, f, length, hp) in enumerate(zip(keys, sc.pass_factor, flow, lengths, held_pass))
                    if kf > 1.0 + 1e-9]
         # all states: reached ones at their scaled time, the others in between by planned time
         t_all = np.interp(tpl, tk, sc.time_s)
@@ -1493,6 +1507,45 @@ class Replayer:
         }
 
 
+def _cut_overdose(states: list[_State], dt_s: np.ndarray, planned_dt_s: np.ndarray, pass_of_seg: np.ndarray,
+                  flow: np.ndarray, held: np.ndarray) -> np.ndarray:
+    """Turn the spray off where a pass that is not held would paint more than ``OVERDOSE_CUT`` times
+    its planned dwell (module constant).  ``states (k,)`` the reached states of one robot, in order
+    (their ``spray`` is changed in place); ``dt_s, planned_dt_s, pass_of_seg (k-1,)`` per segment;
+    ``flow, held (P,)`` per pass.  A segment sprays when both its ends do, so a run of over-dosed
+    segments loses its inner states and, when it is one segment long, the end whose other segment
+    is not of the pass or is the thicker one.  Returns the sprayed length cut per pass (P,), m."""
+    P = len(flow)
+    cut = np.zeros(P)
+    pid = np.asarray(pass_of_seg, np.int64)
+    if P == 0 or len(pid) == 0:
+        return cut
+    p = np.maximum(pid, 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dose = np.where(pid >= 0, dt_s / np.maximum(planned_dt_s, 1e-300) * flow[p], 0.0)
+    over = (pid >= 0) & ~held[p] & (dose > OVERDOSE_CUT)
+    if not over.any():
+        return cut
+    before = np.array([a.spray and b.spray for a, b in zip(states[:-1], states[1:])], bool)
+    idx = np.flatnonzero(over)
+    runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+    n_seg = len(pid)
+    for run in runs:
+        a, b = int(run[0]), int(run[-1])
+        for k in range(a + 1, b + 1):
+            states[k].spray = False
+        if a == b:
+            left = dose[a - 1] if a >= 1 and pid[a - 1] == pid[a] else np.inf
+            right = dose[a + 1] if a + 1 < n_seg and pid[a + 1] == pid[a] else np.inf
+            states[a if left >= right else a + 1].spray = False
+    after = np.array([a.spray and b.spray for a, b in zip(states[:-1], states[1:])], bool)
+    lost = before & ~after & (pid >= 0)
+    P0 = np.array([st.sol.world_from_tool[:3, 3] for st in states])
+    L = np.linalg.norm(np.diff(P0, axis=0), axis=1)
+    np.add.at(cut, pid[lost], L[lost])
+    return cut
+
+
 def speed_report(planned: Trajectory, reached: Trajectory, planned_index: np.ndarray, slowed_passes: list[dict],
                  max_reported: int = 50) -> dict:
     """How well the replay holds the plan's dwell on the sprayed stretches.
@@ -1504,7 +1557,8 @@ def speed_report(planned: Trajectory, reached: Trajectory, planned_index: np.nda
     within 5 % of the planned one (unexecuted stretches are not held); ``sprayed_slow_fraction``:
     the share of sprayed segments that take more than 5 % longer than planned (flow-scaled ones
     included); ``flow_scaled_fraction``: the share of sprayed length on passes run slower with
-    their flow scaled (``slowed_passes``, the records of the replay); the spray times, s.
+    their flow scaled (``slowed_passes``, the records of the replay); ``overdose_cut_length_m``: the
+    sprayed length whose spray the time scaling turned off (``OVERDOSE_CUT``); the spray times, s.
 
     Example
     -------
@@ -1542,6 +1596,7 @@ def speed_report(planned: Trajectory, reached: Trajectory, planned_index: np.nda
         "flow_scaled_fraction": scaled_len / total if total > 0 else 0.0,
         "flow_scaled_passes": int(len(slowed_passes)),
         "flow_limited_passes": int(sum(not r["held"] for r in slowed_passes)),
+        "overdose_cut_length_m": float(sum(r.get("cut_length_m", 0.0) for r in slowed_passes)),
         "flow_scaled_where": where,
         "planned_spray_time_s": float(planned.spray_time_s),
         "sprayed_time_s": float(reached.spray_time_s),

@@ -801,3 +801,39 @@ def test_offset_profiles_start_constant_and_end_smooth():
         for a in range(len(profiles)):
             for b in range(a):
                 assert np.max(np.abs(profiles[a] - profiles[b])) > 0.005  # no two alike
+
+
+def _states(x_m, pass_of_point):
+    """Reached spraying states along x (one per point), of the given passes (-1: not sprayed)."""
+    from autoseg_sim.sim.ik import IKSolution
+    from autoseg_sim.sim.replay import _State
+
+    out = []
+    for i, (x, p) in enumerate(zip(x_m, pass_of_point)):
+        T = np.eye(4)
+        T[0, 3] = x
+        out.append(_State(float(i), 0.1 * i, T, IKSolution(np.zeros(7), T, 0.0, 0.0, True), p >= 0, 0, int(p)))
+    return out
+
+
+def test_an_overdose_of_a_pass_not_held_is_cut_not_painted():
+    from autoseg_sim.sim.replay import OVERDOSE_CUT, _cut_overdose
+
+    # one pass of 10 segments 1 cm long, not held, at half flow: segments 3-4 ran 6 times their planned
+    # time (dose 3), segment 7 five times (dose 2.5), segment 8 three times (dose 1.5: kept)
+    st = _states(np.arange(11) * 0.01, [0] * 11)
+    planned = np.full(10, 0.1)
+    dt = planned * np.array([2, 2, 2, 6, 6, 2, 2, 5, 3, 2], float)
+    pid = np.zeros(10, np.int64)
+    cut = _cut_overdose(st, dt, planned, pid, np.array([0.5]), np.array([False]))
+    spraying = np.array([a.spray and b.spray for a, b in zip(st[:-1], st[1:])])
+    dose = dt / planned * 0.5
+    assert not spraying[dose > OVERDOSE_CUT].any()                 # nothing over the cut is painted
+    assert spraying[[0, 1, 2, 5, 6, 9]].all()                      # a run of two loses only its inner state,
+    assert spraying.sum() == 6                                     # the single one also its thicker neighbour (8)
+    assert cut[0] == pytest.approx(0.04)
+    # a held pass, or one under the cut, is left alone
+    st2 = _states(np.arange(11) * 0.01, [0] * 11)
+    assert _cut_overdose(st2, dt, planned, pid, np.array([0.5]), np.array([True]))[0] == 0.0
+    assert _cut_overdose(st2, dt, planned, pid, np.array([0.2]), np.array([False]))[0] == 0.0
+    assert all(s.spray for s in st2)
