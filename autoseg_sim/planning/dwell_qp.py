@@ -69,6 +69,70 @@ def relative_objective(A: sp.csr_matrix, target: np.ndarray, weights: np.ndarray
 #: 0.006 m/s^2 at 1.5 m/s with 7.5 cm knots, nothing against the 2 m/s^2 limit.
 MIN_PAIR_LIMIT = 2e-4
 
+#: OSQP's absolute and relative tolerance.  1e-4 reaches the optimum's objective to 0.03 % where 1e-5
+#: takes ten times the iterations: on the shared TORCS car (8,067 coefficients, 34,770 samples, a Hessian
+#: of 3.9M entries, about 25 ms an iteration) the first solve took 3,100 iterations and 93 s at 1e-5 for
+#: an objective of 0.021638, 275 iterations and 14 s at 1e-4 for 0.021645; the last-resort solve 1,975
+#: iterations and 58 s against 150 and 3 s (0.022554 and 0.022557).  1e-3 stops at 0.021701 (0.3 % off).
+EPS = 1e-4
+
+
+def pair_matchings(pair_i: np.ndarray, pair_j: np.ndarray) -> list[np.ndarray]:
+    """Split pairs (p,) into groups of which no two share a coefficient (a greedy edge colouring; the
+    pairs along passes are chains, two groups).  Returns a list of (k,) int64 pair indices."""
+    pi = np.asarray(pair_i, dtype=np.int64).reshape(-1)
+    pj = np.asarray(pair_j, dtype=np.int64).reshape(-1)
+    used: list[set] = []
+    colour = np.empty(len(pi), np.int64)
+    for k, (a, b) in enumerate(zip(pi.tolist(), pj.tolist())):
+        c = next((c for c, u in enumerate(used) if a not in u and b not in u), len(used))
+        if c == len(used):
+            used.append(set())
+        used[c].update((a, b))
+        colour[k] = c
+    return [np.flatnonzero(colour == c) for c in range(len(used))]
+
+
+def hold_limits(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, pair_i: np.ndarray, pair_j: np.ndarray,
+                pair_limit: np.ndarray, *, groups: list[np.ndarray] | None = None, sweeps: int = 500,
+                tol: float = 1e-12) -> np.ndarray:
+    """A point near ``x`` (n,) inside the boxes and the pair limits exactly, by alternating projections.
+
+    OSQP stops at its tolerance with constraints held to about that tolerance (at ``EPS`` the shared
+    TORCS car's dwell pairs were up to 6e-4 over limits of 0.02-0.13); the speed-change limits are a
+    robot's acceleration, so they are made to hold: each sweep projects onto the box and onto every
+    group of ``pair_matchings`` in turn (a violating pair moves both ends towards each other by half
+    its excess), until no pair is more than ``tol`` over (convex sets: the sweeps converge to a point of
+    their intersection where it is not empty; after ``sweeps`` the last point is returned).  The moves
+    are of the size of the violations, far below what changes the film.  Returns a new array.
+
+    >>> import numpy as np
+    >>> y = hold_limits(np.array([0.0, 1.0, 0.0]), np.zeros(3), np.ones(3), np.array([0, 1]), np.array([1, 2]),
+    ...                 np.array([0.5, 0.5]))
+    >>> bool(np.abs(np.diff(y)).max() <= 0.5 + 1e-12), [round(float(v), 3) for v in y]
+    (True, [0.25, 0.625, 0.125])
+    """
+    lo = np.asarray(lower, dtype=np.float64)
+    hi = np.asarray(upper, dtype=np.float64)
+    pi = np.asarray(pair_i, dtype=np.int64).reshape(-1)
+    pj = np.asarray(pair_j, dtype=np.int64).reshape(-1)
+    lim = np.asarray(pair_limit, dtype=np.float64).reshape(-1)
+    y = np.clip(np.asarray(x, dtype=np.float64), lo, hi)
+    if len(pi) == 0:
+        return y
+    groups = pair_matchings(pi, pj) if groups is None else groups
+    for _ in range(int(sweeps)):
+        d = y[pi] - y[pj]
+        if np.all(np.abs(d) <= lim + tol):
+            break
+        for g in groups:
+            d = y[pi[g]] - y[pj[g]]
+            shift = 0.5 * np.sign(d) * np.maximum(np.abs(d) - lim[g], 0.0)
+            y[pi[g]] -= shift
+            y[pj[g]] += shift
+        np.clip(y, lo, hi, out=y)
+    return y
+
 
 class DwellQP:
     """The QP of the module doc set up once (the Hessian factorised once); ``solve(pair_limit)`` may be
@@ -78,11 +142,11 @@ class DwellQP:
 
     A : (q, n) sparse film per unit coefficient; target : (q,) > 0 in the same unit; weights : (q,) >= 0
     (areas); lower, upper, x0 : (n,); pair_i, pair_j : (p,) int64 coefficient pairs; regularisation,
-    eps (OSQP's absolute and relative tolerance), max_iter : solver options.
+    eps (OSQP's absolute and relative tolerance, default ``EPS``), max_iter : solver options.
     """
 
     def __init__(self, A, target, weights, lower, upper, x0, pair_i, pair_j, *, regularisation: float = 1e-3,
-                 eps: float = 1e-5, max_iter: int = 20000):
+                 eps: float = EPS, max_iter: int = 20000):
         A = sp.csr_matrix(A, dtype=np.float64)
         q, n = A.shape
         t = np.asarray(target, dtype=np.float64).reshape(-1)
@@ -105,6 +169,12 @@ class DwellQP:
         self.before = relative_objective(self.A, self.t, self.w, self.x0)
         self.eps, self.max_iter, self.regularisation = float(eps), int(max_iter), float(regularisation)
         self._solver = None
+        self._matching = None
+
+    def _groups(self) -> list[np.ndarray]:
+        if self._matching is None:
+            self._matching = pair_matchings(self.pi, self.pj)
+        return self._matching
 
     def _setup(self, pair_limit: np.ndarray) -> None:
         import osqp
@@ -140,7 +210,7 @@ class DwellQP:
         res = self._solver.solve(raise_error=False)
         status = str(res.info.status)
         x = res.x if res.x is not None and np.all(np.isfinite(res.x)) else x0c
-        x = np.clip(x, self.lo, self.hi)
+        x = hold_limits(x, self.lo, self.hi, self.pi, self.pj, lim, groups=self._groups())
         after = relative_objective(self.A, self.t, self.w, x)
         if after > self.before:  # an unconverged iterate is never worse than the plan it starts from
             x, after, status = x0c, relative_objective(self.A, self.t, self.w, x0c), status + " (kept x0)"
@@ -150,7 +220,7 @@ class DwellQP:
 
 
 def solve_dwell(A, target, weights, lower, upper, x0, pair_i, pair_j, pair_limit, *,
-                regularisation: float = 1e-3, eps: float = 1e-5, max_iter: int = 20000) -> DwellSolution:
+                regularisation: float = 1e-3, eps: float = EPS, max_iter: int = 20000) -> DwellSolution:
     """Solve the QP of the module doc once (``DwellQP(...).solve(pair_limit)``).
 
     A : (q, n) sparse film per unit coefficient; target : (q,) > 0 in the same unit; weights : (q,) >= 0

@@ -26,7 +26,7 @@ def test_bounds_and_pair_limits_hold():
     pi, pj = np.arange(n - 1), np.arange(1, n)
     s = solve_dwell(A, t, np.ones(n), np.full(n, 0.5), np.full(n, 1.5), np.ones(n), pi, pj, np.full(n - 1, 0.1))
     assert s.x.min() >= 0.5 and s.x.max() <= 1.5
-    assert np.abs(np.diff(s.x)).max() <= 0.1 + 1e-5
+    assert np.abs(np.diff(s.x)).max() <= 0.1 + 1e-12   # held exactly (hold_limits), not to the solver tolerance
     assert s.objective_after < s.objective_before == pytest.approx(relative_objective(A, t, np.ones(n), np.ones(n)))
 
 
@@ -59,3 +59,24 @@ def test_pair_limits_under_the_floor_are_raised_to_it():
     assert abs(s.x[0] - s.x[1]) > 0.5 * MIN_PAIR_LIMIT  # the objective pulls them apart up to the floor
     s2 = qp.solve(np.array([0.2]))
     assert s2.x[0] - s2.x[1] == pytest.approx(0.2, abs=1e-5)
+
+
+def test_hold_limits_makes_a_near_solution_feasible_and_moves_it_little():
+    from autoseg_sim.planning.dwell_qp import hold_limits, pair_matchings
+
+    rng = np.random.default_rng(7)
+    n = 200
+    pi, pj = np.arange(n - 1), np.arange(1, n)
+    lim = rng.uniform(0.02, 0.1, n - 1)
+    x = np.cumsum(np.r_[1.0, np.sign(rng.normal(size=n - 1)) * lim]) * 0.5 + 0.5   # every pair at its limit
+    noisy = x + rng.normal(0.0, 1e-4, n)                                            # a solver's 1e-4
+    before = noisy.copy()
+    y = hold_limits(noisy, np.full(n, -10.0), np.full(n, 10.0), pi, pj, lim)
+    np.testing.assert_array_equal(noisy, before)                                    # input untouched
+    assert np.all(np.abs(y[pi] - y[pj]) <= lim + 1e-12)
+    assert np.abs(y - noisy).max() < 1e-3
+    assert [len(g) for g in pair_matchings(pi, pj)] == [100, 99]                      # a chain: two groups
+    # an odd cycle (a closed pass of three coefficients) needs three groups, none sharing a coefficient
+    a, b = np.array([0, 1, 2]), np.array([1, 2, 0])
+    groups = pair_matchings(a, b)
+    assert sorted(len(g) for g in groups) == [1, 1, 1]
