@@ -31,17 +31,25 @@ The bell of ``robots/painter7.urdf`` is a housing of 8 cm radius reaching
 of air around the axis.  A face without that room -- the inside of a grille,
 the underside of a rear wing a hand's width above the deck, the wheels in
 their arches -- cannot be sprayed by a bell held square to it: painting it
-would put the bell into the body.  Such faces are reported
+would put the bell into the body.  With ``floor`` the floor is an obstacle
+too: the bell and its housing do not go below the body's lowest point, so a
+face that looks down so steeply, so low, that the bell would stand under the
+floor is left out as well (the lowest 10-20 cm of the shared CGAL sheet,
+whose lower edge curves down to its floor, 0.53 m^2; the rim of the TORCS
+car's bottom; the teapot's lower belly).  Such faces are reported
 (``no_room_faces``, ``no_room_area_m2``; the surface report and score.json
 name the parts) and left to a smaller applicator or a touch-up, not planned.
-On the shared TORCS car export this is 5.0 of the 22.8 m^2 seen from above
-the floor (the largest, by the artist's parts: main body beside the wing and
-in the arches 0.86 m^2, wheel inner plates 0.57, rear-wing underside 0.56,
-wheel rims 0.52, diffuser 0.31, grille inside 0.28); before, 4,510 of
-its 35,468 sprayed waypoints put the bell within 5 cm of the surface, most
-of them there (measured 2026-12-25).  No face of the built-in scenes, nor of
-the shared CGAL sheet, lacks the room; 6.7 % of the Utah teapot does (inside
-the handle, under the spout).
+On the shared TORCS car export the body leaves out 5.0 of the 22.8 m^2 seen
+from above the floor (the largest, by the artist's parts: main body beside
+the wing and in the arches 0.86 m^2, wheel inner plates 0.57, rear-wing
+underside 0.56, wheel rims 0.52, diffuser 0.31, grille inside 0.28), and the
+floor a further 0.6 m^2 (the car bottom's rim); before, 4,510 of its 35,468
+sprayed waypoints put the bell within 5 cm of the surface, most of them
+there, and with the body's room alone 1,080 of the 1,389 sprayed waypoints
+the robots still missed had the bell below the floor, pointing up (measured
+2026-12-25).  No face of the built-in scenes lacks the room (their target is
+every face, with no floor); the Utah teapot loses 6.7 % of its target to the
+body (inside the handle, under the spout) and 7.0 m^2 of 44.9 in all.
 
 Example
 -------
@@ -143,13 +151,15 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 
 
 def bell_room(surface: Surface, faces, standoff_m: float, room_m: float, length_m: float = 0.25, *,
-              caster: RayCaster | None = None, back: bool = False) -> np.ndarray:
+              caster: RayCaster | None = None, back: bool = False, floor_z: float | None = None) -> np.ndarray:
     """Is there room for the bell in front of each of ``faces``?
 
     The spray axis of a bell held square to a face runs along its normal; the
     bell stands ``standoff_m`` out and its housing reaches ``length_m``
     further back.  A face has room when every point of that stretch (sampled
-    at most ``room_m / 2`` apart) is at least ``room_m`` from the surface.
+    at most ``room_m / 2`` apart) is at least ``room_m`` from the surface
+    (and, with ``floor_z``, not below that floor: the bell cannot go under
+    the floor the body stands on).
 
     Parameters
     ----------
@@ -160,6 +170,7 @@ def bell_room(surface: Surface, faces, standoff_m: float, room_m: float, length_
     length_m : the stretch behind the standoff point, m (>= 0)
     caster : a ``RayCaster`` of ``surface`` to reuse
     back : along the back of each face instead (``-normal``)
+    floor_z : height of a floor (z up) that is an obstacle too, m; None: no floor
 
     Returns
     -------
@@ -191,7 +202,11 @@ def bell_room(surface: Surface, faces, standoff_m: float, room_m: float, length_
         todo = np.flatnonzero(ok)
         if len(todo) == 0:
             break
-        ok[todo[caster.distance(C[todo] + t * N[todo]) < room_m]] = False
+        X = C[todo] + t * N[todo]
+        tight = caster.distance(X) < room_m
+        if floor_z is not None:
+            tight |= X[:, 2] < floor_z
+        ok[todo[tight]] = False
     return ok
 
 
@@ -213,8 +228,8 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
         ``[paint_target]`` table's default is True)
     gap_m : length before the centroid left untested (a face does not hide itself), m
     standoff_m : the bell's standoff, m (needed with ``bell_room_m``)
-    bell_room_m : leave out the faces without this much room for the bell (``bell_room``), m; 0 (the
-        default here; the ``[paint_target]`` table's is 0.1): no test
+    bell_room_m : leave out the faces without this much room for the bell (``bell_room``; with ``floor``
+        the floor is an obstacle too), m; 0 (the default here; the ``[paint_target]`` table's is 0.1): no test
     bell_length_m : see ``bell_room``
 
     Returns
@@ -269,10 +284,12 @@ def paint_target(surface: Surface, mode: str = "visible", *, views: int = 96, di
     no_room = np.zeros(m, bool)
     if bell_room_m > 0:
         seen = np.flatnonzero(mask & (areas > 0))
-        ok = bell_room(surface, seen, float(standoff_m), float(bell_room_m), float(bell_length_m), caster=caster)
+        floor_z = float(surface.bounds[0, 2]) if floor and mode != "all" else None
+        ok = bell_room(surface, seen, float(standoff_m), float(bell_room_m), float(bell_length_m), caster=caster,
+                       floor_z=floor_z)
         if two_sided:  # the back may be the painted side
             ok[~ok] = bell_room(surface, seen[~ok], float(standoff_m), float(bell_room_m), float(bell_length_m),
-                                caster=caster, back=True)
+                                caster=caster, back=True, floor_z=floor_z)
         no_room[seen[~ok]] = True
         mask &= ~no_room
     total = float(areas.sum())

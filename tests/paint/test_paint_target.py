@@ -154,6 +154,22 @@ def test_paint_target_leaves_out_faces_without_bell_room():
         paint_target(s, "all", bell_room_m=0.1)
 
 
+def test_the_bell_does_not_go_under_the_floor():
+    # a unit sphere on its floor (z = -1): the bell square to the face of normal n stands at
+    # (1 + t) n for t in [0.2, 0.45] (standoff and housing); it stays above the floor, z >= -1,
+    # while n_z >= -1 / 1.45 = -0.690.  Faces seen from above the floor look down to n_z = -0.98
+    s = Surface(*sphere(1.0, 0.1))
+    n_z = s.face_normals[:, 2]
+    seen = paint_target(s, "visible", floor=True)
+    t = paint_target(s, "visible", floor=True, standoff_m=0.2, bell_room_m=0.1)
+    assert seen.face_mask[n_z > -0.9].all()
+    assert t.face_mask[n_z > -0.66].all() and not t.face_mask[n_z < -0.72].any()
+    assert t.no_room[seen.face_mask & (n_z < -0.72)].all()
+    # without a floor the sphere has room everywhere
+    free = paint_target(s, "visible", standoff_m=0.2, bell_room_m=0.1)
+    assert free.face_mask.all() and free.report["no_room_faces"] == 0
+
+
 def test_torcs_car_interior_is_not_paint_target(shared_meshes):
     trimesh = pytest.importorskip("trimesh")
     m = trimesh.load(shared_meshes / "torcs_car8-trb1_parts.obj", process=False, force="mesh")
