@@ -496,16 +496,30 @@ def test_pass_with_a_turn_too_sharp_for_the_wrist_runs_scaled_with_its_flow(plat
 def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
     # 60 degrees within 10 cm needs the pass more than 3 times slower: 300 cm^3/min cannot go
     # below the bell's 100, so the pass runs 3 times slower at 100 cm^3/min and slower still where
-    # the wrist turns; the film there is thicker and the report says so
+    # the wrist turns; the film there is thicker, up to twice the planned dwell, and where it would
+    # be more the spray is off (OVERDOSE_CUT); the report says so
+    from autoseg_sim.sim.replay import OVERDOSE_CUT
+
     traj = _plate_pass(60.0, 0.1)
     with Replayer(plate, RIGHT) as rp:
-        rep = rp.run(traj).report
+        res = rp.run(traj)
+    rep = res.report
     (p,) = rep["flow_scaled_where"]
     assert p["speed_factor"] == pytest.approx(3.0) and p["flow_cm3_min"] == pytest.approx(100.0)
     assert not p["held"] and rep["flow_limited_passes"] == 1
     # where the wrist turns, the pass runs slower still: only there is the dwell not held
     assert 0.5 < rep["speed_held_fraction"] < 1.0
-    assert rep["sprayed_time_s"] > 3.0 * rep["planned_spray_time_s"]
+    assert rep["sprayed_time_s"] > 3.0 * rep["planned_spray_time_s"] * 0.5
+    assert 0.0 < rep["overdose_cut_length_m"] < 0.5 * traj.sprayed_length_m
+    assert rep["overdose_cut_length_m"] == pytest.approx(p["cut_length_m"])
+    # nothing sprayed gets more than the cut's dwell: time x flow over the plan's, segment by segment
+    pl, rc = traj, res.reached
+    d_plan = np.diff(pl.time_s) * pl.segment_flow_scale
+    j = np.floor(res.planned_index[:-1]).astype(int)
+    on = rc.segment_spray & (res.planned_index[:-1] >= 0)
+    dose = np.zeros(len(d_plan))
+    np.add.at(dose, j[on], (np.diff(rc.time_s) * rc.segment_flow_scale)[on])
+    assert np.all(dose[pl.segment_spray] <= OVERDOSE_CUT * d_plan[pl.segment_spray] * (1 + 1e-9))
 
 
 def test_pose_that_collides_with_one_roll_is_solved_with_another(monkeypatch):
@@ -803,7 +817,7 @@ def test_offset_profiles_start_constant_and_end_smooth():
                 assert np.max(np.abs(profiles[a] - profiles[b])) > 0.005  # no two alike
 
 
-def _states(x_m, pass_of_point):
+def _reached_states(x_m, pass_of_point):
     """Reached spraying states along x (one per point), of the given passes (-1: not sprayed)."""
     from autoseg_sim.sim.ik import IKSolution
     from autoseg_sim.sim.replay import _State
@@ -821,7 +835,7 @@ def test_an_overdose_of_a_pass_not_held_is_cut_not_painted():
 
     # one pass of 10 segments 1 cm long, not held, at half flow: segments 3-4 ran 6 times their planned
     # time (dose 3), segment 7 five times (dose 2.5), segment 8 three times (dose 1.5: kept)
-    st = _states(np.arange(11) * 0.01, [0] * 11)
+    st = _reached_states(np.arange(11) * 0.01, [0] * 11)
     planned = np.full(10, 0.1)
     dt = planned * np.array([2, 2, 2, 6, 6, 2, 2, 5, 3, 2], float)
     pid = np.zeros(10, np.int64)
@@ -833,7 +847,7 @@ def test_an_overdose_of_a_pass_not_held_is_cut_not_painted():
     assert spraying.sum() == 6                                     # the single one also its thicker neighbour (8)
     assert cut[0] == pytest.approx(0.04)
     # a held pass, or one under the cut, is left alone
-    st2 = _states(np.arange(11) * 0.01, [0] * 11)
+    st2 = _reached_states(np.arange(11) * 0.01, [0] * 11)
     assert _cut_overdose(st2, dt, planned, pid, np.array([0.5]), np.array([True]))[0] == 0.0
     assert _cut_overdose(st2, dt, planned, pid, np.array([0.2]), np.array([False]))[0] == 0.0
     assert all(s.spray for s in st2)
