@@ -55,7 +55,7 @@ from ..errors import InputError
 from ..geometry.surface import Surface
 from ..trajectory import Trajectory
 from .raycast import RayCaster
-from .spray_model import ConeIndex, film_rate_m_s, pair_rate_terms
+from .spray_model import REACH_M, ConeIndex, film_rate_m_s, pair_rate_terms
 from .spray_profiles import SprayConfig
 
 
@@ -289,11 +289,15 @@ class DepositionSolver:
         on a 40-step pass over a curved panel the estimate is within about 0.5 %, (32, 128) within
         0.1 %; the error falls further over long trajectories, the rotation being random per step)
     seed : seed of the per-step rotation of those rays
+    max_distance_m : vertices farther from the bell get no film from it (default
+        ``spray_model.REACH_M``, 1 m: its docstring gives what that leaves out); the transfer
+        efficiency's rays are not limited
     """
 
     def __init__(self, surface: Surface, spray: SprayConfig, *, occlusion: bool = True,
                  occlusion_gap_m: float = 1e-4, cluster_size_m: float | None = None,
-                 max_pairs: int = 1_000_000, te_rays: tuple[int, int] = (8, 32), seed: int = 0):
+                 max_pairs: int = 1_000_000, te_rays: tuple[int, int] = (8, 32), seed: int = 0,
+                 max_distance_m: float = REACH_M):
         if not isinstance(surface, Surface):
             raise InputError("deposit needs a Surface")
         if not isinstance(spray, SprayConfig):
@@ -308,6 +312,9 @@ class DepositionSolver:
         self.profile = spray.make_profile()
         self.occlusion = bool(occlusion)
         self.occlusion_gap_m = float(occlusion_gap_m)
+        if not max_distance_m > 0:
+            raise InputError("max_distance_m must be > 0")
+        self.max_distance_m = float(max_distance_m)
         self.max_pairs = max(int(max_pairs), 1000)
         self.te_rays = (nr, na)
         self.seed = int(seed)
@@ -321,7 +328,8 @@ class DepositionSolver:
     def _accumulate(self, ex: Exposures, si: np.ndarray, vi: np.ndarray, out: np.ndarray) -> tuple[int, int]:
         """Add the film of pairs (step si of ``ex``, vertex vi) into ``out`` (metres); compiled pair terms,
         rays built from indices, in-place scatter."""
-        k, r, g = pair_rate_terms(ex.bell_positions, ex.spray_axes, self.V, self.N, si, vi, self.spray.standoff_m)
+        k, r, g = pair_rate_terms(ex.bell_positions, ex.spray_axes, self.V, self.N, si, vi, self.spray.standoff_m,
+                                  self.max_distance_m)
         rate = self.profile.rate_m_s(r) * g
         pos = rate > 0
         k, rate = k[pos], rate[pos]
@@ -340,7 +348,8 @@ class DepositionSolver:
         reference."""
         c = ex.bell_positions[si]
         rate = film_rate_m_s(c, ex.spray_axes[si], self.V[vi], self.N[vi], self.profile, self.spray.standoff_m)
-        pos = np.flatnonzero(rate > 0)
+        near = np.einsum("ij,ij->i", self.V[vi] - c, self.V[vi] - c) <= self.max_distance_m ** 2
+        pos = np.flatnonzero((rate > 0) & near)
         rays = 0
         if self.occlusion and len(pos):
             blocked = self.caster.segment_blocked(c[pos], self.V[vi[pos]], self.occlusion_gap_m)
@@ -370,7 +379,8 @@ class DepositionSolver:
         block = 256
         for a in range(0, len(ex), block):
             b = min(a + block, len(ex))
-            step, leaf = self.index.leaf_hits(ex.bell_positions[a:b], ex.spray_axes[a:b], self.half_angle)
+            step, leaf = self.index.leaf_hits(ex.bell_positions[a:b], ex.spray_axes[a:b], self.half_angle,
+                                              self.max_distance_m)
             if len(step) == 0:
                 continue
             # batches of whole steps with at most max_pairs candidate pairs each

@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from ..errors import InputError
 from ..geometry.surface import Surface
 from .raycast import RayCaster
-from .spray_model import ConeIndex, pair_rate_terms
+from .spray_model import REACH_M, ConeIndex, pair_rate_terms
 from .spray_profiles import SprayConfig
 
 
@@ -52,10 +52,12 @@ class FilmInfluence:
     occlusion : test bell -> point segments against the body (default True)
     occlusion_gap_m : length before the point not tested (default 1e-4 m, as the film build)
     max_pairs : (pose, point) pairs evaluated per batch (memory bound)
+    max_distance_m : points farther from the bell get nothing from it (default
+        ``spray_model.REACH_M``, as the film build)
     """
 
     def __init__(self, body: Surface, spray: SprayConfig, points, normals, *, occlusion: bool = True,
-                 occlusion_gap_m: float = 1e-4, max_pairs: int = 2_000_000):
+                 occlusion_gap_m: float = 1e-4, max_pairs: int = 2_000_000, max_distance_m: float = REACH_M):
         if not isinstance(body, Surface):
             raise InputError("FilmInfluence needs the body as a Surface")
         if not isinstance(spray, SprayConfig):
@@ -71,6 +73,9 @@ class FilmInfluence:
         self.occlusion = bool(occlusion)
         self.occlusion_gap_m = float(occlusion_gap_m)
         self.max_pairs = max(int(max_pairs), 1000)
+        if not max_distance_m > 0:
+            raise InputError("max_distance_m must be > 0")
+        self.max_distance_m = float(max_distance_m)
         self.index = ConeIndex(P, N, spray.pattern_radius_m / 5.0)
         self.caster = RayCaster(body) if self.occlusion else None
         self.pairs = 0
@@ -98,7 +103,7 @@ class FilmInfluence:
         block = 256
         for a in range(0, len(B), block):
             b = min(a + block, len(B))
-            step, leaf = self.index.leaf_hits(B[a:b], X[a:b], self.half_angle)
+            step, leaf = self.index.leaf_hits(B[a:b], X[a:b], self.half_angle, self.max_distance_m)
             if len(step) == 0:
                 continue
             si, vi = self.index.leaf_points(step + a, leaf)
@@ -110,7 +115,8 @@ class FilmInfluence:
         return parts[0].tocsr() if parts else out
 
     def _block(self, B, X, dose, cols, w, si, vi, q, n) -> sp.csr_matrix:
-        k, r, g = pair_rate_terms(B, X, self.points, self.normals, si, vi, self.spray.standoff_m)
+        k, r, g = pair_rate_terms(B, X, self.points, self.normals, si, vi, self.spray.standoff_m,
+                                  self.max_distance_m)
         rate = self.profile.rate_m_s(r) * g
         pos = rate > 0
         s, v, rate = si[k[pos]], vi[k[pos]], rate[pos]

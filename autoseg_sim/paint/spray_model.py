@@ -92,8 +92,17 @@ def film_rate_m_s(bell_positions, spray_axes, points, normals, profile: SprayPro
     return out
 
 
-def pair_rate_terms(bell_positions, spray_axes, points, normals, step, point, standoff_m: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+#: How far from the bell the film builds evaluate the spray (``DepositionSolver`` and ``FilmInfluence``
+#: default ``max_distance_m``), metres: five standoffs.  The spray cone reaches every point in it, but
+#: on a body the far ones are behind the panel being painted: on the shared TORCS car (72k vertices, a
+#: 2,000-step stretch of its plan) 7,800 bell -> vertex rays a step were tested, 98 % of them blocked
+#: and 97 % longer than 0.5 m; the clear ones longer than 1 m carried under 0.01 % of the film (the
+#: rate falls as 1 / distance^2: 4 % of the standoff's at 1 m).  Cutting there leaves 4 % of the rays.
+REACH_M = 1.0
+
+
+def pair_rate_terms(bell_positions, spray_axes, points, normals, step, point, standoff_m: float,
+                    max_distance_m: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The geometric part of ``film_rate_m_s`` for (bell pose, surface point) pairs, compiled.
 
     For pair ``k`` (pose ``step[k]``, point ``point[k]``) in front of the bell
@@ -107,6 +116,8 @@ def pair_rate_terms(bell_positions, spray_axes, points, normals, step, point, st
     points, normals : (n, 3) float, metres and unit normals
     step, point : (k,) int64 pair indices into them
     standoff_m : reference-plane distance, metres
+    max_distance_m : pairs whose point is farther from the bell get nothing (default: no limit;
+        ``REACH_M`` in the film builds), metres
 
     Returns
     -------
@@ -129,11 +140,13 @@ def pair_rate_terms(bell_positions, spray_axes, points, normals, step, point, st
     vi = np.ascontiguousarray(point, dtype=np.int64)
     if len(si) != len(vi):
         raise InputError("need one point per pose index")
-    return _pair_rate_terms(C, A, X, N, si, vi, float(standoff_m))
+    if not max_distance_m > 0:
+        raise InputError("max_distance_m must be > 0")
+    return _pair_rate_terms(C, A, X, N, si, vi, float(standoff_m), float(max_distance_m) ** 2)
 
 
 @numba.njit(cache=True)
-def _pair_rate_terms(C, A, X, N, si, vi, s0):
+def _pair_rate_terms(C, A, X, N, si, vi, s0, d2max):
     m = len(si)
     keep = np.empty(m, np.int64)
     r = np.empty(m)
@@ -150,7 +163,7 @@ def _pair_rate_terms(C, A, X, N, si, vi, s0):
         az = A[s, 2]
         ua = ux * ax + uy * ay + uz * az
         un = ux * N[v, 0] + uy * N[v, 1] + uz * N[v, 2]
-        if ua > 0.0 and un < 0.0:
+        if ua > 0.0 and un < 0.0 and ux * ux + uy * uy + uz * uz <= d2max:
             px = ux - ua * ax
             py = uy - ua * ay
             pz = uz - ua * az
@@ -162,13 +175,13 @@ def _pair_rate_terms(C, A, X, N, si, vi, s0):
 
 
 @numba.njit(cache=True)
-def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad):  # pragma: no cover - compiled
+def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad, max_distance):  # pragma: no cover
     """(n,) bool: node ``node[i]`` of a ``ConeIndex`` level may hold points painted by bell ``step[i]``.
 
     A node (bounding sphere ``centers``, ``radii``; normal cone ``axes``, ``spread``) is kept when the
     bell is inside its sphere, or when the sphere (seen under the angle ``phi`` from the bell) meets
     the spray cone (axis ``a[step]``, ``half_angle_rad``) and not every normal in the node faces away
-    from the bell.  One compiled loop over the pairs: in NumPy form, with seven temporaries per tree
+    from the bell, unless the whole sphere is farther than ``max_distance``.  One compiled loop over the pairs: in NumPy form, with seven temporaries per tree
     level, this test took 146 of the 607 s of a profiled hierarchical simulate of a 140k-face car body.
     """
     n = len(node)
@@ -183,6 +196,9 @@ def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad):
         r = radii[k]
         if dist <= r:
             out[i] = True
+            continue
+        if dist - r > max_distance:
+            out[i] = False
             continue
         phi = math.asin(min(r / dist, 1.0))
         cb = min(max((wx * a[j, 0] + wy * a[j, 1] + wz * a[j, 2]) / dist, -1.0), 1.0)
@@ -312,10 +328,12 @@ class ConeIndex:
         """Number of leaf clusters."""
         return len(self.starts)
 
-    def leaf_hits(self, bell_positions, spray_axes, half_angle_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    def leaf_hits(self, bell_positions, spray_axes, half_angle_rad: float, max_distance_m: float = math.inf
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """(step (h,), leaf (h,)) pairs of leaf clusters that may hold painted points, ordered by step.
 
-        bell_positions, spray_axes : (b, 3) poses; half_angle_rad : half angle of the spray cone.
+        bell_positions, spray_axes : (b, 3) poses; half_angle_rad : half angle of the spray cone;
+        max_distance_m : leave out clusters wholly farther from the bell (default: no limit).
         """
         c = np.asarray(bell_positions, dtype=np.float64).reshape(-1, 3)
         a = np.asarray(spray_axes, dtype=np.float64).reshape(-1, 3)
@@ -328,7 +346,7 @@ class ConeIndex:
         for li in range(len(self.levels) - 1, -1, -1):
             lv = self.levels[li]
             keep = _keep_fused(lv["centers"], lv["radii"], lv["axes"], lv["spread"], node, step, c, a,
-                               float(half_angle_rad))
+                               float(half_angle_rad), float(max_distance_m))
             step, node = step[keep], node[keep]
             if li == 0:
                 break
@@ -341,6 +359,7 @@ class ConeIndex:
         owner, pos = _ragged(self.starts[leaf], self.counts[leaf])
         return step[owner], self.order[pos]
 
-    def query(self, bell_positions, spray_axes, half_angle_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    def query(self, bell_positions, spray_axes, half_angle_rad: float, max_distance_m: float = math.inf
+              ) -> tuple[np.ndarray, np.ndarray]:
         """(step (p,), point (p,)) candidate pairs for bell poses, ordered by step."""
-        return self.leaf_points(*self.leaf_hits(bell_positions, spray_axes, half_angle_rad))
+        return self.leaf_points(*self.leaf_hits(bell_positions, spray_axes, half_angle_rad, max_distance_m))

@@ -121,8 +121,51 @@ def test_cone_culling_kernel_on_analytic_nodes():
     axes = np.array([[0, 0, 1.0], [0, 0, 1.0], [0, 0, -1.0], [0, 0, 1.0], [0, 0, 1.0], [0, 0, 1.0]])
     spread = np.full(6, 0.1)
     got = _keep_fused(centers, radii, axes, spread, np.arange(6), np.zeros(6, np.int64), bell, axis,
-                      math.radians(30.0))
+                      math.radians(30.0), math.inf)
     assert got.tolist() == [True, True, False, False, True, False]
+    # with a reach of 0.3 m: the sphere straight below (0.25-0.35 m away) is kept, one at 0.36 m not
+    far = np.array([[0.0, 0.0, -0.41]])
+    got = _keep_fused(np.r_[centers[1:2], far], radii[:2], axes[:2], spread[:2], np.arange(2), np.zeros(2, np.int64),
+                      bell, axis, math.radians(30.0), 0.3)
+    assert got.tolist() == [True, False]
+
+
+def test_the_film_builds_leave_out_what_is_beyond_their_reach():
+    # a plate 0.2 m below the bell and a second one 1.2 m below it, seen past the first's edge:
+    # the spray reaches both; with the reach of 1 m only the near one gets film, by both builds
+    from autoseg_sim.geometry.primitives import plane
+    from autoseg_sim.geometry.surface import Surface
+    from autoseg_sim.paint.deposition import DepositionSolver
+    from autoseg_sim.paint.film_influence import FilmInfluence
+    from autoseg_sim.paint.spray_model import REACH_M, pair_rate_terms
+    from autoseg_sim.trajectory import Trajectory
+
+    V1, F1 = plane(0.3, 0.3, 0.02)
+    V2, F2 = plane(1.0, 1.0, 0.05)
+    V = np.r_[V1 + [0.05, -0.15, 0.0], V2 + [-0.5, -0.5, -1.0]]
+    F = np.r_[F1, F2 + len(V1)]
+    s = Surface(V, F)
+    near = np.arange(len(V1))
+    T = np.tile(np.diag([1.0, -1.0, -1.0, 1.0]), (2, 1, 1))   # spray axis -z
+    T[:, :3, 3] = [[0.0, -0.1, 0.2], [0.0, 0.1, 0.2]]
+    traj = Trajectory.from_arrays([0.0, 0.2], T, [True, True])
+    cfg = SprayConfig()
+    for kw in ({"max_distance_m": 10.0}, {}):
+        film = DepositionSolver(s, cfg, **kw).deposit(traj).thickness_um
+        dense = DepositionSolver(s, cfg, **kw).deposit(traj, dense=True).thickness_um
+        np.testing.assert_allclose(film, dense, rtol=1e-9, atol=1e-12)
+        assert film[near].max() > 1.0
+        if kw:
+            assert film[len(V1):].max() > 0.01 * film[near].max()   # the far plate is painted
+        else:
+            assert REACH_M == 1.0 and film[len(V1):].max() == 0.0
+    A = FilmInfluence(s, cfg, s.vertices, s.vertex_normals).matrix(
+        T[:, :3, 3], T[:, :3, 2], np.array([0.1, 0.1]), np.array([[0], [0]]), np.ones((2, 1)), 1)
+    assert A[len(V1):].nnz == 0 and A[near].nnz > 0
+    # the kernel's default has no reach
+    k, _, _ = pair_rate_terms(T[:1, :3, 3], T[:1, :3, 2], s.vertices, s.vertex_normals, np.zeros(len(V), np.int64),
+                              np.arange(len(V)), 0.2)
+    assert (k >= len(V1)).any()
 
 
 def test_compiled_pair_terms_give_the_rate_of_film_rate_m_s():
