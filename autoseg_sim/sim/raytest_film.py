@@ -14,7 +14,8 @@ the differences of the two occlusion tests (rays grazing an occluder's edge).
 Which vertices get a ray: at each step the rate is evaluated densely on every
 vertex (numpy) and a ray is cast to each vertex with a positive rate -- in
 front of the bell, inside the spray cone (plane radius within the profile's
-cut-off) and facing the bell.  That is the fewest rays this method can cast
+cut-off), facing the bell and within ``max_distance_m`` of it (``spray_model.REACH_M``, as
+``deposit``).  That is the fewest rays this method can cast
 (the pairs ``deposit`` tests for occlusion); a simulator that casts to every
 point of the cone, facing or not, casts more.
 
@@ -80,7 +81,7 @@ import pybullet as p
 from ..errors import InputError
 from ..geometry.surface import Surface
 from ..paint.deposition import Exposures
-from ..paint.spray_model import film_rate_m_s
+from ..paint.spray_model import REACH_M, film_rate_m_s
 from ..paint.spray_profiles import SprayConfig
 from .collisions import add_mesh_body
 
@@ -100,6 +101,8 @@ class RaytestFilm:
     num_threads : ``rayTestBatch``'s ``numThreads`` (default 0: Bullet decides, all cores, as
         Open3D uses all cores in ``deposit``; 1 for one core)
     via_file : load the body through an OBJ file (True), from memory (False) or by size (None)
+    max_distance_m : vertices farther from the bell get no film (default ``spray_model.REACH_M``, as
+        ``deposit``)
 
     Counters (cumulative over calls): ``rays_cast``, ``ray_seconds`` (time inside
     ``rayTestBatch`` including the list conversions), ``vertex_samples`` (step x vertex pairs
@@ -107,7 +110,7 @@ class RaytestFilm:
     """
 
     def __init__(self, surface: Surface, spray: SprayConfig, *, tolerance_m: float = 1e-4, num_threads: int = 0,
-                 via_file: bool | None = None):
+                 via_file: bool | None = None, max_distance_m: float = REACH_M):
         if not isinstance(surface, Surface):
             raise InputError("raytest_film needs a Surface")
         if not isinstance(spray, SprayConfig):
@@ -118,6 +121,9 @@ class RaytestFilm:
         self.spray = spray
         self.profile = spray.make_profile()
         self.tolerance_m = float(tolerance_m)
+        if not max_distance_m > 0:
+            raise InputError(f"max_distance_m must be > 0, got {max_distance_m!r}")
+        self.max_distance_m = float(max_distance_m)
         self.num_threads = int(num_threads)
         self.V = np.asarray(surface.vertices, dtype=np.float64)
         self.N = np.asarray(surface.vertex_normals, dtype=np.float64)
@@ -178,7 +184,7 @@ class RaytestFilm:
         """(n,) dry film per vertex in metres of the exposures ``ex``.
 
         For each step: the spray-model rate on every vertex (dense numpy), one ray to each vertex
-        with a positive rate, rate x dose added to the painted ones.
+        with a positive rate within ``max_distance_m`` of the bell, rate x dose added to the painted ones.
         """
         V, N = self.V, self.N
         n = len(V)
@@ -198,7 +204,8 @@ class RaytestFilm:
         for k in range(len(ex)):
             rate = film_rate_m_s(ex.bell_positions[k], ex.spray_axes[k], V, N, self.profile, s0)
             self.vertex_samples += n
-            v = np.flatnonzero(rate > 0)
+            d = V - ex.bell_positions[k]
+            v = np.flatnonzero((rate > 0) & (np.einsum("ij,ij->i", d, d) <= self.max_distance_m ** 2))
             if len(v) == 0:
                 continue
             pend_s.append(np.full(len(v), k, np.int64))
