@@ -30,7 +30,8 @@ ROBOT_SCORE_KEYS = (
     "split_cells", "per_robot", "unreachable_where", "collision_events", "tolerance",
     "collisions_body", "collisions_robot", "collisions_self", "collision_margin_m", "min_joint_limit_margin_rad",
     "rail_travel_m", "speed_held_fraction", "sprayed_slow_fraction", "flow_scaled_fraction", "flow_scaled_passes",
-    "flow_limited_passes", "overdose_cut_length_m", "flow_scaled_where", "planned_spray_time_s", "sprayed_time_s", "joint_jumps",
+    "flow_limited_passes", "overdose_cut_length_m", "flow_scaled_where", "planned_spray_time_s", "sprayed_time_s",
+    "joint_jumps",
     "min_clearance_m", "clearance_checked_m", "schedule_waits", "schedule_wait_s", "schedule_residual",
     "schedule_waits_where", "schedule_exhausted", "schedule_dropped", "midplane", "spray_breaks", "joint_moves",
 )

@@ -348,7 +348,8 @@ class DepositionSolver:
         reference."""
         c = ex.bell_positions[si]
         rate = film_rate_m_s(c, ex.spray_axes[si], self.V[vi], self.N[vi], self.profile, self.spray.standoff_m)
-        near = np.einsum("ij,ij->i", self.V[vi] - c, self.V[vi] - c) <= self.max_distance_m ** 2
+        u = self.V[vi] - c
+        near = np.einsum("ij,ij->i", u, u) <= self.max_distance_m ** 2
         pos = np.flatnonzero((rate > 0) & near)
         rays = 0
         if self.occlusion and len(pos):

@@ -181,8 +181,9 @@ def _keep_fused(centers, radii, axes, spread, node, step, c, a, half_angle_rad, 
     A node (bounding sphere ``centers``, ``radii``; normal cone ``axes``, ``spread``) is kept when the
     bell is inside its sphere, or when the sphere (seen under the angle ``phi`` from the bell) meets
     the spray cone (axis ``a[step]``, ``half_angle_rad``) and not every normal in the node faces away
-    from the bell, unless the whole sphere is farther than ``max_distance``.  One compiled loop over the pairs: in NumPy form, with seven temporaries per tree
-    level, this test took 146 of the 607 s of a profiled hierarchical simulate of a 140k-face car body.
+    from the bell, unless the whole sphere is farther than ``max_distance``.  One compiled loop over
+    the pairs: in NumPy form, with seven temporaries per tree level, this test took 146 of the 607 s
+    of a profiled hierarchical simulate of a 140k-face car body.
     """
     n = len(node)
     out = np.empty(n, np.bool_)

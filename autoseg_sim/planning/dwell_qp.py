@@ -211,6 +211,9 @@ class DwellQP:
         status = str(res.info.status)
         x = res.x if res.x is not None and np.all(np.isfinite(res.x)) else x0c
         x = hold_limits(x, self.lo, self.hi, self.pi, self.pj, lim, groups=self._groups())
+        over = float(np.max(np.abs(x[self.pi] - x[self.pj]) - lim, initial=0.0))
+        if over > 1e-9:  # the sweeps ran out (boxes and limits that do not meet): say so
+            status += f" (pair limits exceeded by up to {over:.2g})"
         after = relative_objective(self.A, self.t, self.w, x)
         if after > self.before:  # an unconverged iterate is never worse than the plan it starts from
             x, after, status = x0c, relative_objective(self.A, self.t, self.w, x0c), status + " (kept x0)"

@@ -838,8 +838,8 @@ class Replayer:
         step 2).  Where that replay is not free of collisions (a robot would touch the other after
         the schedule, their arms reaching over the same part at once as over a small dome, or the
         body), the replay with every cell given whole is made too, and the one with fewer colliding
-        samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 103 samples,
-        the whole cells in 294, and the halves paint better (cv 0.065 against 0.072).
+        samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 106 samples,
+        the whole cells in 377 (measured 2026-12-25).
         ``report["midplane"]`` says which, and why.
         """
         if not isinstance(trajectory, Trajectory):
@@ -1250,8 +1250,8 @@ class Replayer:
                     "flow_scale": float(f), "flow_cm3_min": float(f * self.nominal_flow_cm3_min),
                     "held": bool(hp and abs(kf * f - 1.0) <= 1e-6),
                     "sprayed_length_m": float(length), "cut_length_m": float(cut[p])}
-                   for p, ((c, pp), kf, f, length, hp) in enumerate(zip(keys, sc.pass_factor, flow, lengths, held_pass))
-                   if kf > 1.0 + 1e-9]
+                   for p, ((c, pp), kf, f, length, hp)
+                   in enumerate(zip(keys, sc.pass_factor, flow, lengths, held_pass)) if kf > 1.0 + 1e-9]
         # all states: reached ones at their scaled time, the others in between by planned time
         t_all = np.interp(tpl, tk, sc.time_s)
         t_all[ok] = sc.time_s

@@ -80,3 +80,12 @@ def test_hold_limits_makes_a_near_solution_feasible_and_moves_it_little():
     a, b = np.array([0, 1, 2]), np.array([1, 2, 0])
     groups = pair_matchings(a, b)
     assert sorted(len(g) for g in groups) == [1, 1, 1]
+
+
+def test_pair_limits_that_the_boxes_do_not_allow_are_reported():
+    # x0 must lie in [0, 0.1] and x1 in [0.9, 1]: no point keeps |x0 - x1| <= 0.2
+    A = sp.identity(2, format="csr")
+    s = solve_dwell(A, np.array([0.05, 0.95]), np.ones(2), np.array([0.0, 0.9]), np.array([0.1, 1.0]),
+                    np.array([0.05, 0.95]), np.array([0]), np.array([1]), np.array([0.2]))
+    assert "pair limits exceeded by up to 0.6" in s.status, s.status          # the boxes held, 0.8 apart
+    assert s.x[0] <= 0.1 + 1e-9 and s.x[1] >= 0.9 - 1e-9

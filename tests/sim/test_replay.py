@@ -509,7 +509,6 @@ def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
     assert not p["held"] and rep["flow_limited_passes"] == 1
     # where the wrist turns, the pass runs slower still: only there is the dwell not held
     assert 0.5 < rep["speed_held_fraction"] < 1.0
-    assert rep["sprayed_time_s"] > 3.0 * rep["planned_spray_time_s"] * 0.5
     assert 0.0 < rep["overdose_cut_length_m"] < 0.5 * traj.sprayed_length_m
     assert rep["overdose_cut_length_m"] == pytest.approx(p["cut_length_m"])
     # nothing sprayed gets more than the cut's dwell: time x flow over the plan's, segment by segment
@@ -519,7 +518,17 @@ def test_pass_beyond_the_bells_flow_range_is_reported_not_held(plate):
     on = rc.segment_spray & (res.planned_index[:-1] >= 0)
     dose = np.zeros(len(d_plan))
     np.add.at(dose, j[on], (np.diff(rc.time_s) * rc.segment_flow_scale)[on])
-    assert np.all(dose[pl.segment_spray] <= OVERDOSE_CUT * d_plan[pl.segment_spray] * (1 + 1e-9))
+    planned_on = pl.segment_spray
+    assert np.all(dose[planned_on] <= OVERDOSE_CUT * d_plan[planned_on] * (1 + 1e-9))
+    # where it is painted whole, at least the planned dwell (3 times slower at a third of the flow);
+    # the reached pieces of the planned sprayed segments left unpainted are the length reported cut
+    inside = res.planned_index[:-1] >= 0
+    dark = inside & ~rc.segment_spray
+    dark[inside] &= planned_on[j[inside]]
+    whole = planned_on.copy()
+    whole[j[dark]] = False
+    assert np.all(dose[whole] >= d_plan[whole] * (1 - 1e-6)) and whole.sum() > 0.8 * planned_on.sum()
+    assert rc.segment_lengths_m[dark].sum() == pytest.approx(rep["overdose_cut_length_m"], rel=1e-6)
 
 
 def test_pose_that_collides_with_one_roll_is_solved_with_another(monkeypatch):
