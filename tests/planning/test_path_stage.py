@@ -201,7 +201,11 @@ def test_pinched_cells_are_split_before_the_geodesic_solvers():
 @pytest.mark.slow
 def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
     # the messy real export (tiny faces, cells touching themselves at vertices): every cell gets a
-    # start curve and passes, and the film band covers almost all of it
+    # start curve and passes, and the film band covers almost all of it.  The passes' speeds are
+    # not what this is about: "area" speeds spare the film-speed optimisation over the whole car,
+    # every face a target (80 % of the plan's time, 250 s of this test on a loaded machine)
+    import dataclasses
+
     from autoseg_sim.job import load_job
     from autoseg_sim.planning.plan import plan
     from autoseg_sim.segmentation.pipeline import SegmentConfig, segment
@@ -209,7 +213,7 @@ def test_hierarchical_plan_of_the_torcs_car(shared_meshes):
     job = load_job(str(shared_meshes / "torcs_car8-trb1_parts.obj"))
     cfg = job.config
     seg = segment(job.surface, SegmentConfig({"geometric": cfg.geometric, "topological": cfg.topological}))
-    r = plan(job.surface, seg, cfg.plan, spray_config=cfg.spray)
+    r = plan(job.surface, seg, dataclasses.replace(cfg.plan, pass_speed="area"), spray_config=cfg.spray)
     assert len(r.passes) > 100
     area = np.array([c["area_m2"] for c in r.cells])
     cov = np.array([c["band_coverage"] for c in r.cells])
