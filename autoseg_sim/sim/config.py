@@ -139,6 +139,11 @@ class RobotConfig(ConfigTable):
         "doc": "time scaling keeps every pass at its planned speed profile and puts the slowing into turns and "
                "air moves; a pass the robot cannot hold runs uniformly slower with its flow scaled by the same "
                "factor (false: every segment is slowed where the limits need it, the film thickens there)"})
+    free_move_speedup: float = field(default=1.0, metadata={
+        "min": 1.0, "max": 10.0,
+        "doc": "with hold_pass_speed, the moves with the spray off (overshoots, turns, air moves) run up to this "
+               "many times faster than planned where the joint limits allow (1: never faster than planned); the "
+               "passes keep their planned speed profile"})
     bell_flow_min_cm3_min: float = field(default=100.0, metadata={
         "gt": 0.0, "max": 10000.0, "unit": "cm^3/min",
         "doc": "lowest flow the bell paints with (a slowed pass is not scaled below it); 100 cm^3/min is the "

@@ -18,7 +18,9 @@
    one before (a revolute joint steps more than ``JUMP_RAD``), is solved again
    with the target rolled about the spray axis (``COLLISION_ROLLS``) and the
    collision-free, or the smoothest, solution is kept; the last joint, when it
-   only turns the bell about its axis, keeps its value (``ik.IKSolver``).  Each cell goes to the robot with
+   only turns the bell about its axis, keeps its value (``ik.IKSolver``).  What the forward
+   sweep leaves unreached is solved backwards from the waypoint after it, and a sprayed stretch
+   that no sweep reaches from seeds spread over the joint ranges (``Replayer._fill_unreached``).  Each cell goes to the robot with
    the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
    whole is split between the two, waypoint by waypoint, when the other robot
@@ -124,6 +126,12 @@ RAIL_OFFSET_STEP_M = 0.005
 #: Shifts of a pass's carriage profile (m along the rail) that ``choose_rail_per_pass`` also tries:
 #: at 1 m from the wrist, 0.3 m turns the forearm by about 17 degrees, and so the wrist's bend.
 PASS_RAIL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3)
+#: Seeds spread over the joint ranges tried on a stretch of sprayed waypoints that no seeded sweep
+#: reaches (``Replayer._fill_unreached``).  On ``focus`` (2026-12-25) the unreached waypoints under
+#: the front bumper lip were reached from 2 to 91 of 200 such seeds, one in ten on average.
+RESTART_SEEDS = 48
+#: Rounds of that search: each looks into the middle of every sprayed stretch still unreached.
+RESTART_ROUNDS = 3
 #: Planned index offset between the via states of a routed joint move (``joint_moves``): they sort
 #: just after the state the move starts from, before any planned waypoint after it.
 VIA_EPS = 1e-4
@@ -718,7 +726,107 @@ class Replayer:
                 reached_any = True
             else:
                 fails += 1
+        self._fill_unreached(robot, traj, indices, far, out, free)
         return out
+
+    def _fill_unreached(self, robot: SimRobot, traj: Trajectory, indices: list[int], far: np.ndarray,
+                        out: dict[int, IKSolution], free: dict[int, bool] | None) -> None:
+        """Solve again the waypoints of ``indices`` that the forward sweep of ``_solve_run`` left unreached.
+
+        A seeded sweep only goes forward: where the previous waypoint's posture cannot be carried on
+        (the arm at the end of its rail, a joint at its limit) every waypoint after it fails until the
+        target comes back into that posture's reach, although another posture reaches them.  Each
+        stretch of unreached waypoints (not ``far``) is first solved backwards from the reached
+        waypoint after it; where that does not reach all of it, a stretch with the spray on is looked
+        into with ``RESTART_SEEDS`` seeds spread over the joint ranges (the carriage within 1 m of the
+        target, a generator seeded by the waypoint's index: the same run gives the same result), and
+        from a seed that reaches the waypoint in the middle of what is left, the stretch is solved
+        backwards and forwards (``RESTART_ROUNDS`` rounds, on what each round leaves).  A solution is kept only when it is reached, does not jump from the
+        one it continues (``JUMP_RAD``) and, with ``free``, touches neither the body nor the robot.
+        On ``focus`` (2026-12-25), 25 sprayed waypoints under the front bumper lip, where the left
+        robot stands at the end of its rail, were reached this way and by no seeded sweep.
+        """
+        miss = np.array([not out[i].reached for i in indices], bool) & ~far
+        if not miss.any():
+            return
+        ik = robot.ik
+        before = {indices[k]: (out[indices[k]], None if free is None else free.get(indices[k]))
+                  for k in np.flatnonzero(miss)}
+
+        def accept(i: int, seed: np.ndarray, check_jump: bool) -> bool:
+            sol = ik.solve(traj.world_from_tool[i], seed, retry=False)
+            if not sol.reached or (check_jump and _arm_step(robot, sol.q, seed) > JUMP_RAD):
+                return False
+            if free is not None:
+                if not self._free_of_body(robot, sol):
+                    return False
+                free[i] = True
+            out[i] = sol
+            return True
+
+        def sweep(ks, seed: np.ndarray) -> None:
+            for k in ks:
+                if not miss[k] or not accept(indices[k], seed, True):
+                    return
+                miss[k] = False
+                seed = out[indices[k]].q
+
+        n = len(indices)
+        for a, b, m in _runs(miss.astype(np.int64)):
+            if m and b < n and out[indices[b]].reached:
+                sweep(range(b - 1, a - 1, -1), out[indices[b]].q)
+        spray = traj.spray_on[indices]
+        lo, hi = np.asarray(robot.model.lower, float), np.asarray(robot.model.upper, float)
+        rail = np.flatnonzero(np.asarray(robot.model.prismatic, bool))
+        looked = np.zeros(n, bool)  # waypoints the seeds were tried on (once each)
+        for _ in range(RESTART_ROUNDS):
+            todo = [(a, b) for a, b, m in _runs(miss.astype(np.int64)) if m and spray[a:b].any()]
+            for a, b in todo:
+                mid = a + (b - a) // 2
+                if looked[mid]:
+                    continue
+                looked[mid] = True
+                i = indices[mid]
+                rng = np.random.default_rng(i)
+                for _ in range(RESTART_SEEDS):
+                    seed = lo + (hi - lo) * rng.random(len(lo))
+                    if len(rail) == 1:
+                        k = int(rail[0])
+                        seed[k] = float(np.clip(ik.rail_coordinate(traj.positions[i]) + rng.uniform(-1.0, 1.0),
+                                                lo[k], hi[k]))
+                    if accept(i, seed, False):
+                        miss[mid] = False
+                        sweep(range(mid - 1, a - 1, -1), out[i].q)
+                        sweep(range(mid + 1, b), out[i].q)
+                        break
+        if free is not None:
+            self._undo_fills_that_swing_through(robot, indices, out, free, before)
+
+    def _undo_fills_that_swing_through(self, robot: SimRobot, indices: list[int], out: dict[int, IKSolution],
+                                       free: dict[int, bool], before: dict) -> None:
+        """``_fill_unreached``'s solutions are collision-free where they stand, but one on another
+        posture than its reached neighbour is joined to it by a joint step that may swing the arm
+        through the body (the moves are checked every ``collision_step``).  Each stretch of filled
+        waypoints whose step into or out of it jumps (``JUMP_RAD``) and touches the body is put back
+        as it was: unreached, with the spray off there, rather than painted through a collision."""
+        filled = np.array([i in before and out[i].reached for i in indices], bool)
+        reached = np.array([out[i].reached for i in indices], bool)
+        for a, b, m in _runs(filled.astype(np.int64)):
+            if not m:
+                continue
+            ends = [(a - 1, a)] if a > 0 and reached[a - 1] else []
+            ends += [(b - 1, b)] if b < len(indices) and reached[b] else []
+            if any(self._move_touches(robot, out[indices[j]].q, out[indices[k]].q) for j, k in ends):
+                for i in indices[a:b]:
+                    out[i], free[i] = before[i][0], bool(before[i][1])
+
+    def _move_touches(self, robot: SimRobot, qa: np.ndarray, qb: np.ndarray) -> bool:
+        """The joint-linear move ``qa -> qb`` is a jump (``JUMP_RAD``) that touches the body or the robot
+        itself at a sample every ``collision_step`` (rad or m of the largest joint step)."""
+        if _arm_step(robot, qb, qa) <= JUMP_RAD:
+            return False
+        n = int(math.ceil(float(np.max(np.abs(np.asarray(qb) - np.asarray(qa)))) / self.config.collision_step))
+        return any(self._touches(robot, qa + (qb - qa) * (j / n)) for j in range(1, n))
 
     def _choose_pass_rails(self, robot: SimRobot, traj: Trajectory, run: list[int], out: dict[int, IKSolution],
                            free: dict[int, bool] | None) -> None:
@@ -1227,7 +1335,7 @@ class Replayer:
         if cfg.hold_pass_speed:
             sc = time_scale_passes(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
                                    pass_of_seg, rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt,
-                                   max_factor=max(1.0, 1.0 / lo))
+                                   max_factor=max(1.0, 1.0 / lo), max_speedup=cfg.free_move_speedup)
         else:
             sc = time_scale(np.r_[0.0, np.cumsum(dt)], q, r.model.velocity, r.model.acceleration,
                             rest_at_ends=cfg.rest_at_ends, planned_dt_s=dt)

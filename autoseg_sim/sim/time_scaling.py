@@ -33,6 +33,14 @@ is slow enough (the allowed change grows with its duration), so no held rate
 is ever touched.  The caller scales the paint flow of a pass with ``k > 1`` by
 ``1 / k`` so that its dwell, and so its film, stays as planned.
 
+Free moves at the limits
+------------------------
+With ``max_speedup > 1`` a free segment starts from that many times its planned rate (capped
+by the velocity limit) before the sweeps lower it, so the turns and air moves run as fast as
+the joint limits allow, up to ``max_speedup`` times their planned speed: their planned pace is
+the planner's nominal TCP speed, while a robot flies the moves with the spray off as fast as
+it can.  Held passes, and so the film, do not change.
+
 A pass whose ``k`` would exceed ``max_factor`` (the bell cannot lower its flow
 that far) runs at ``max_factor`` instead and is not held: its segments start
 from ``max_factor`` times their planned duration and are slowed further only
@@ -66,7 +74,8 @@ class TimeScaling:
 
     ``time_s (n,)`` new waypoint times (same start), ``dt_s (n-1,)`` new segment
     durations, ``planned_dt_s (n-1,)`` the input ones, ``slowed (n-1,)`` bool:
-    segments stretched by more than 1e-9 relative.
+    segments stretched by more than 1e-9 relative (``time_scale_passes`` with
+    ``max_speedup > 1`` may also shorten free segments).
     """
 
     time_s: np.ndarray
@@ -84,7 +93,7 @@ class TimeScaling:
 
     @property
     def added_s(self) -> float:
-        """Seconds added by the scaling."""
+        """Seconds added by the scaling (net of what faster free moves saved)."""
         return float(self.dt_s.sum() - self.planned_dt_s.sum())
 
 
@@ -277,7 +286,8 @@ def time_scale(time_s, q, velocity_limits, acceleration_limits, rest_at_ends: bo
 
 def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_segment,
                       rest_at_ends: bool = True, planned_dt_s=None, max_iterations: int = 50,
-                      tolerance: float = 1e-9, max_factor: float = math.inf) -> TimeScaling:
+                      tolerance: float = 1e-9, max_factor: float = math.inf,
+                      max_speedup: float = 1.0) -> TimeScaling:
     """``time_scale`` with the passes held: each pass uniformly at its planned profile times ``k``.
 
     Parameters
@@ -287,6 +297,9 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     pass_of_segment : (n-1,) int, the pass ``0..P-1`` a segment belongs to (a sprayed segment),
         or -1 for a free segment (overshoot, turn, air move, joint move)
     max_factor : largest pass factor; a pass that needs more runs at it, not held (module doc)
+    max_speedup : float or (n-1,) float >= 1, per segment: a free segment may run up to this many
+        times faster than planned where the limits allow (module doc, "Free moves at the limits");
+        1 = never faster than planned
 
     Returns
     -------
@@ -321,7 +334,7 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     with np.errstate(divide="ignore"):
         s_vel = np.min(np.where(dq != 0, vmax / np.abs(dq), np.inf), axis=1)
     # 1. the factor of each pass: velocity, then the acceleration rule where only held segments meet
-    k = np.ones(n_pass)
+    k = np.ones(max(n_pass, 1))  # one spare entry: k[hp] of a free segment is never used
     need_v = np.where(np.isfinite(s_vel), (1.0 / planned) / s_vel, 0.0) * (1.0 + 1e-12)
     np.maximum.at(k, pid[held], need_v[held])
     left_held = np.r_[True, held]    # node i: segment i-1 (node 0: none)
@@ -341,7 +354,7 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
         bad = np.flatnonzero(all_held & (ratio > 1.0 + tolerance))
         if len(bad) == 0:
             break
-        grow = np.ones(n_pass)
+        grow = np.ones(len(k))
         f = np.sqrt(ratio[bad]) * (1.0 + 1e-9)
         lb, rb = bad >= 1, bad <= n - 2
         np.maximum.at(grow, pid[bad[lb] - 1], f[lb])
@@ -350,7 +363,12 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     k = np.minimum(k, max_factor)
     start = np.where(pid >= 0, planned * k[hp], planned)  # a capped pass: max_factor x planned at most
     # 2. free segments: velocity limit, rest at the ends, then the sweeps over free segments only
-    s = np.where(held, 1.0 / start, np.minimum(1.0 / start, s_vel * (1.0 - 1e-12)))
+    speedup = np.asarray(max_speedup, np.float64)
+    if speedup.shape not in ((), pid.shape) or not np.all(speedup >= 1.0):
+        raise InputError(f"max_speedup must be >= 1, a number or one per segment ({len(pid)}), "
+                         f"got {np.array2string(speedup, threshold=6)}")
+    s = np.where(held, 1.0 / start, np.minimum(np.where(pid >= 0, 1.0, speedup) / start,
+                                               s_vel * (1.0 - 1e-12)))
     if rest_at_ends:
         with np.errstate(divide="ignore"):
             s_rest = np.sqrt(np.min(np.where(dq != 0, amax / (2.0 * np.abs(dq)), np.inf), axis=1))
@@ -382,4 +400,4 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
         dt = dt * stretch
     new_t = t[0] + np.r_[0.0, np.cumsum(dt)]
     slowed = dt > planned * (1.0 + 1e-9)
-    return TimeScaling(new_t, dt, planned, slowed, k)
+    return TimeScaling(new_t, dt, planned, slowed, k[:n_pass])

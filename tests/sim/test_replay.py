@@ -860,3 +860,88 @@ def test_an_overdose_of_a_pass_not_held_is_cut_not_painted():
     assert _cut_overdose(st2, dt, planned, pid, np.array([0.5]), np.array([True]))[0] == 0.0
     assert _cut_overdose(st2, dt, planned, pid, np.array([0.2]), np.array([False]))[0] == 0.0
     assert all(s.spray for s in st2)
+
+
+class _BranchIK:
+    """A stand-in IK with two postures: waypoint ``i`` (x = i cm) is reached from a seed on the
+    upper branch (``q[1] > 0``) always, from one on the lower branch only while ``i < 3``."""
+
+    def solve(self, T, seed, retry=True):
+        from autoseg_sim.sim.ik import IKSolution
+
+        i = int(round(T[0, 3] * 100))
+        upper = seed[1] > 0
+        q = np.array([0.0, 1.0 if upper else -1.0, 0.01 * i])
+        ok = upper or i < 3
+        return IKSolution(q, T, 0.0 if ok else 0.05, 0.0, ok)
+
+    def rail_coordinate(self, position):
+        return float(position[0])
+
+
+class _BranchRobot:
+    ik = _BranchIK()
+    model = dataclasses.make_dataclass("M", [("lower", tuple), ("upper", tuple), ("prismatic", tuple)])(
+        (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0), (True, False, False))
+
+
+def _branch_case(n, reached_upper_at=()):
+    from autoseg_sim.sim.ik import IKSolution
+
+    P = np.c_[np.arange(n) * 0.01, np.zeros(n), np.zeros(n)]
+    traj = Trajectory(np.arange(n) * 0.1, _poses(P, [[0, 0, -1.0]] * n), np.ones(n, bool))
+    out = {}
+    for i in range(n):  # what a forward sweep from the lower branch leaves
+        upper = i in reached_upper_at
+        ok = i < 3 or upper
+        out[i] = IKSolution(np.array([0.0, 1.0 if upper else -1.0, 0.01 * i]), traj.world_from_tool[i],
+                            0.0 if ok else 0.05, 0.0, ok)
+    return traj, out
+
+
+def test_a_stretch_the_forward_sweep_misses_is_solved_backwards_from_the_waypoint_after_it():
+    from autoseg_sim.sim.replay import Replayer
+
+    traj, out = _branch_case(10, reached_upper_at=(7, 8, 9))
+    Replayer._fill_unreached(None, _BranchRobot(), traj, list(range(10)), np.zeros(10, bool), out, None)
+    assert all(out[i].reached for i in range(10))
+    assert [out[i].q[1] for i in range(3, 7)] == [1.0] * 4            # on the posture it continues backwards
+    assert [out[i].q[1] for i in range(3)] == [-1.0] * 3              # the reached ones untouched
+
+
+def test_a_sprayed_stretch_no_sweep_reaches_is_found_from_spread_seeds_and_far_ones_are_left():
+    from autoseg_sim.sim.replay import Replayer
+
+    traj, out = _branch_case(10)
+    far = np.zeros(10, bool)
+    far[9] = True                                                     # too far for the arm: not looked into
+    Replayer._fill_unreached(None, _BranchRobot(), traj, list(range(10)), far, out, None)
+    assert all(out[i].reached for i in range(9)) and not out[9].reached
+    again, out2 = _branch_case(10)                                    # the same run gives the same result
+    Replayer._fill_unreached(None, _BranchRobot(), again, list(range(10)), far, out2, None)
+    assert all(np.array_equal(out[i].q, out2[i].q) for i in range(10))
+    # spray off: an air move is not searched with seeds
+    traj3, out3 = _branch_case(10)
+    traj3 = Trajectory(traj3.time_s, traj3.world_from_tool, np.zeros(10, bool))
+    Replayer._fill_unreached(None, _BranchRobot(), traj3, list(range(10)), np.zeros(10, bool), out3, None)
+    assert not any(out3[i].reached for i in range(3, 10))
+
+
+def test_a_fill_whose_posture_change_swings_through_the_body_is_put_back():
+    from autoseg_sim.sim.replay import Replayer
+
+    class _Booth(Replayer):
+        def __init__(self, wall):
+            self.config = RobotConfig()
+            self.wall = wall
+
+        def _touches(self, robot, q):  # the body stands where joint 1 passes through 0 (mid-swing)
+            return self.wall and abs(q[1]) < 0.5
+
+    for wall in (False, True):
+        traj, out = _branch_case(10, reached_upper_at=(7, 8, 9))
+        free = {i: out[i].reached for i in range(10)}
+        _Booth(wall)._fill_unreached(_BranchRobot(), traj, list(range(10)), np.zeros(10, bool), out, free)
+        filled = [out[i].reached for i in range(3, 7)]
+        # the filled stretch 3-6 is on the upper posture, 2 rad from waypoint 2's: kept only without the wall
+        assert filled == [not wall] * 4 and [free[i] for i in range(3, 7)] == [not wall] * 4

@@ -79,12 +79,15 @@ def _random_passes(rng, n):
     return pid
 
 
+def _random_case(rng):
+    """A random joint path, random limits and random passes: ``(t, q, vmax, amax, pid)``."""
+    t, q = _random_path(rng)
+    return t, q, rng.uniform(0.5, 3.0, q.shape[1]), rng.uniform(2.0, 30.0, q.shape[1]), _random_passes(rng, len(t))
+
+
 def test_passes_are_held_uniformly_and_the_limits_hold(rng):
     for _ in range(4):
-        t, q = _random_path(rng)
-        vmax = rng.uniform(0.5, 3.0, q.shape[1])
-        amax = rng.uniform(2.0, 30.0, q.shape[1])
-        pid = _random_passes(rng, len(t))
+        t, q, vmax, amax, pid = _random_case(rng)
         r = time_scale_passes(t, q, vmax, amax, pid)
         held = pid >= 0
         assert len(r.pass_factor) == pid.max() + 1 and np.all(r.pass_factor >= 1.0)
@@ -151,3 +154,34 @@ def test_compiled_rate_bound_is_the_numpy_one(rng):
         dx, dp = rng.normal(size=7) * 0.05, rng.normal(size=7) * 0.05
         sp, amax = float(rng.uniform(1, 100)), rng.uniform(2, 30, 7)
         assert _rate_bound_nb(dx, dp, sp, amax) == pytest.approx(_rate_bound(dx, dp, sp, amax), rel=1e-12)
+
+
+def test_free_moves_run_faster_up_to_max_speedup_and_the_passes_keep_their_time(rng):
+    for _ in range(4):
+        t, q, vmax, amax, pid = _random_case(rng)
+        base = time_scale_passes(t, q, vmax, amax, pid)
+        fast = time_scale_passes(t, q, vmax, amax, pid, max_speedup=2.0)
+        held = pid >= 0
+        np.testing.assert_allclose(fast.pass_factor, base.pass_factor, rtol=1e-12)
+        np.testing.assert_allclose(fast.dt_s[held], base.dt_s[held], rtol=1e-12)
+        assert np.all(fast.dt_s >= 0.5 * fast.planned_dt_s * (1 - 1e-12))
+        assert np.all(np.abs(joint_velocities(fast.time_s, q)) <= vmax * (1 + 1e-9))
+        assert _accel_ratio(np.diff(q, axis=0), fast.dt_s, amax, True).max() <= 1 + 1e-6
+    with pytest.raises(InputError, match="max_speedup"):
+        time_scale_passes(t, q, vmax, amax, pid, max_speedup=0.5)
+
+
+def test_an_air_move_planned_slow_runs_at_max_speedup_or_the_velocity_limit():
+    # a 3 m rail move planned at 0.5 m/s, rest to rest, 2 m/s and 4 m/s^2 allowed, no pass:
+    # in the middle it runs at 1 m/s with max_speedup 2, at the 2 m/s limit with 10
+    dx = 0.01
+    q = np.arange(0.0, 3.0 + 1e-9, dx)[:, None]
+    t = np.arange(len(q)) * dx / 0.5
+    pid = np.full(len(q) - 1, -1)
+    for speedup, cruise in ((1.0, 0.5), (2.0, 1.0), (10.0, 2.0)):
+        r = time_scale_passes(t, q, [2.0], [4.0], pid, max_speedup=speedup)
+        v = np.abs(joint_velocities(r.time_s, q))[:, 0]
+        assert v.max() == pytest.approx(cruise, rel=1e-6)
+        # braking from the cruise speed at 4 m/s^2 takes cruise^2 / 8 m at each end, about
+        mid = slice(int(round(cruise ** 2 / 8 / dx)) + 2, len(v) - int(round(cruise ** 2 / 8 / dx)) - 2)
+        np.testing.assert_allclose(v[mid], cruise, rtol=1e-6)
