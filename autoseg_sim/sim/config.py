@@ -132,6 +132,11 @@ class RobotConfig(ConfigTable):
     midplane_min_share: float = field(default=0.15, metadata={
         "gt": 0.0, "max": 0.5, "doc": "a cell is painted in halves when each robot has at least this share of "
                                      "its sprayed waypoints on its side"})
+    midplane_balance_m: float = field(default=0.3, metadata={
+        "min": 0.0, "max": 2.0, "unit": "m",
+        "doc": "the plane the cells in halves are split at may move up to this far from halfway between the "
+               "rails, so that the two robots' planned times (the cells each paints whole, by the nearer rail, "
+               "and its halves) come out even (0: halfway); score.json robot.midplane gives the shift"})
     max_reported: int = field(default=50, metadata={
         "min": 0, "max": 100000, "doc": "how many unreachable waypoints and collision events the report lists"})
 

@@ -26,7 +26,8 @@
    whole is split between the two, waypoint by waypoint, when the other robot
    reaches spraying waypoints the first does not (reported in ``split_cells``).  With
    ``split_at_midplane`` a cell across the booth is painted in halves instead, each robot its
-   side of the plane between the rails (``midplane_split``; the other robot takes what one does
+   side of the plane between the rails (``midplane_split``; the plane moved up to
+   ``midplane_balance_m`` so the robots' planned times come out even; the other robot takes what one does
    not reach, and the robot taking over a pass also paints from the other's last waypoint, so
    nothing of the pass is lost; also in ``split_cells``, and in ``midplane_cells``).  A link between blocks of
    one robot is flown by that robot (IK from the end of the previous block);
@@ -96,7 +97,7 @@ from .booth import Booth, SimRobot
 from .config import RobotConfig
 from .ik import IKSolution
 from .joint_moves import route_move
-from .midplane_split import handover_copies, midplane_labels
+from .midplane_split import balancing_offset, handover_copies, midplane_labels
 from .schedule import START, Schedule, held_timeline, sample_times, schedule_apart
 from .time_scaling import TimeScaling, time_scale, time_scale_passes, uniform_factor
 
@@ -573,6 +574,7 @@ class Replayer:
             raise InputError(f"replay: nominal flow must be > 0 cm^3/min, got {nominal_flow_cm3_min}")
         self.nominal_flow_cm3_min = float(nominal_flow_cm3_min)
         self.booth = Booth(surface, self.config, body_via_file=body_via_file)
+        self._midplane_offset = 0.0  # the last _midplane_cells' shift of the plane (m, towards robot 1)
         self._turret_segments = [self._turret_segment(r) for r in self.booth.robots]
 
     def close(self) -> None:
@@ -611,19 +613,24 @@ class Replayer:
         in order, ``labels`` the robot index of each (``midplane_split.midplane_labels``).
         """
         cfg = self.config
-        out = {}
+        halves, fixed = {}, np.zeros(2)
+        after = np.r_[np.diff(traj.time_s), 0.0]  # the planned time that follows each waypoint
         for c in cells:
             members = np.flatnonzero(owner == c)
             sprayed = traj.spray_on[members]
-            if len(members) < 2 or not sprayed.any():
-                continue
             P = traj.positions[members]
             d = np.stack([_point_segment_distance(P, *self._turret_segments[r.index]) for r in self.booth.robots])
-            lab = midplane_labels(d, cfg.midplane_band_m)
-            share = np.bincount(lab[sprayed], minlength=2) / sprayed.sum()
-            if share.min() >= cfg.midplane_min_share:
-                out[c] = (members, lab)
-        return out
+            if len(members) >= 2 and sprayed.any():
+                lab = midplane_labels(d, cfg.midplane_band_m)
+                share = np.bincount(lab[sprayed], minlength=2) / sprayed.sum()
+                if share.min() >= cfg.midplane_min_share:
+                    halves[c] = (members, d)
+                    continue
+            near = d[:, sprayed].mean(axis=1) if sprayed.any() else d.mean(axis=1)
+            fixed[int(np.argmin(near))] += after[members].sum()  # given whole: to the nearer rail, first
+        self._midplane_offset = balancing_offset([(d, after[m]) for m, d in halves.values()], fixed,
+                                                 cfg.midplane_balance_m, cfg.midplane_band_m)
+        return {c: (m, midplane_labels(d, cfg.midplane_band_m, self._midplane_offset)) for c, (m, d) in halves.items()}
 
     def _solve_halves(self, traj: Trajectory, members: np.ndarray, lab: np.ndarray, seg_spray: np.ndarray,
                       sols: list[dict[int, IKSolution]], good: np.ndarray):
@@ -948,7 +955,8 @@ class Replayer:
         body), the replay with every cell given whole is made too, and the one with fewer colliding
         samples is kept (the halves on a tie): on ``sphere_cap`` the halves touch in 106 samples,
         the whole cells in 377 (measured 2026-12-25).
-        ``report["midplane"]`` says which, and why.
+        ``report["midplane"]`` says which, and why, and how far the plane was moved to share the
+        planned time evenly (``offset_m``, towards the second robot; ``midplane_split.balancing_offset``).
         """
         if not isinstance(trajectory, Trajectory):
             raise InputError(f"replay needs a Trajectory, got {type(trajectory).__name__}")
@@ -956,7 +964,8 @@ class Replayer:
         res = self._run(trajectory, self.config.split_at_midplane, blocks)
         halved = res.report.get("midplane_cells", [])
         if not halved or res.report["collisions"] == 0:
-            res.report["midplane"] = {"cells": halved, "used": bool(halved), "why": None}
+            res.report["midplane"] = {"cells": halved, "used": bool(halved), "why": None,
+                                      "offset_m": res.report["midplane_offset_m"]}
             return res
         whole = self._run(trajectory, False, blocks)
         n_half, n_whole = res.report["collisions"], whole.report["collisions"]
@@ -964,9 +973,11 @@ class Replayer:
                f"{res.report['collisions_robot']}, against the body {res.report['collisions_body']}), "
                f"with every cell given whole {n_whole}")
         if n_half <= n_whole:  # the halves touch no more than the whole cells do: they are kept
-            res.report["midplane"] = {"cells": halved, "used": True, "why": why + ": the halves kept"}
+            res.report["midplane"] = {"cells": halved, "used": True, "why": why + ": the halves kept",
+                                      "offset_m": res.report["midplane_offset_m"]}
             return res
-        whole.report["midplane"] = {"cells": halved, "used": False, "why": why + ": every cell given whole"}
+        whole.report["midplane"] = {"cells": halved, "used": False, "why": why + ": every cell given whole",
+                                    "offset_m": 0.0}
         return whole
 
     def _run(self, trajectory: Trajectory, split_at_midplane: bool, solved_blocks: dict | None = None) -> ReplayResult:
@@ -1158,6 +1169,7 @@ class Replayer:
         report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(asm.breaks)
         report["midplane_cells"] = sorted(int(c) for c in halves)
+        report["midplane_offset_m"] = float(self._midplane_offset) if halves else 0.0
         report["joint_moves"] = dict(move_stats)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report,

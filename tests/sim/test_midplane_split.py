@@ -48,3 +48,28 @@ def test_bad_input_is_refused():
         midplane_labels(np.zeros((2, 4)), band_m=-1.0)
     with pytest.raises(InputError, match="do not match"):
         handover_copies(np.zeros(4), np.ones(2, bool), np.zeros(4))
+
+
+def test_balancing_offset_shares_the_time_and_stops_at_its_limit():
+    from autoseg_sim.sim.midplane_split import balancing_offset
+
+    x = np.linspace(-1.0, 1.0, 401)  # one pass across the booth, robots at x = -2 and +2, 1 s per waypoint
+    d = _dist(x)
+    w = np.ones(len(x))
+
+    def loads(off, fixed):
+        lab = midplane_labels(d, 0.0, off)
+        return np.bincount(lab, weights=w, minlength=2) + fixed
+
+    assert balancing_offset([(d, w)], [0.0, 0.0], 0.5, band_m=0.0) == pytest.approx(0.0, abs=0.01)
+    for fixed in ([0.0, 60.0], [30.0, 0.0]):
+        off = balancing_offset([(d, w)], fixed, 0.5, band_m=0.0)
+        a, b = loads(off, np.array(fixed))
+        assert abs(a - b) <= 1.0 + 1e-9                              # even to one waypoint
+        assert np.sign(off) == np.sign(fixed[1] - fixed[0])          # towards the busier robot's rail
+    # 300 s more on robot 1 is more than the whole pass: the largest shift, and no more
+    assert balancing_offset([(d, w)], [0.0, 300.0], 0.3, band_m=0.0) == 0.3
+    assert balancing_offset([(d, w)], [0.0, 300.0], 0.0, band_m=0.0) == 0.0
+    assert balancing_offset([], [0.0, 300.0], 0.3) == 0.0
+    with pytest.raises(InputError):
+        balancing_offset([(d, w)], [0.0, 0.0], -0.1)

@@ -283,18 +283,26 @@ def test_cell_across_the_booth_is_painted_in_halves():
     # both robots reach the whole plate (rails 1.6 m from its centre line); each paints its own side
     cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False,
                       split_at_midplane=True)
+    from autoseg_sim.sim.replay import _point_segment_distance
+
     traj = _roof_cell()
     with Replayer(None, cfg) as rp:
         res = rp.run(traj)
+        d = [_point_segment_distance(traj.positions, *rp._turret_segments[k]) for k in (0, 1)]
     rep = res.report
     assert rep["split_cells"] == [0] and rep["assignment"] == {"0": "split"}
     assert rep["unreachable"] == 0 and rep["cell_scores"]["0"] == {"left": 1.0, "right": 1.0}
     left, right = res.tracks
-    y = traj.positions[:, 1]
     band = cfg.midplane_band_m
-    for tr, sign in ((left, 1.0), (right, -1.0)):  # left rail at +y: it paints y > -band, right y < band
+    # the plane moved by offset_m (towards the right rail when > 0) to share the time: two of the
+    # turns are at the left ends of the passes, one at the right, so the left robot gives up a little
+    shift = rep["midplane"]["offset_m"]
+    assert -0.1 < shift < 0.0
+    # signed distance from the plane, > 0 on the left's side
+    side = 0.5 * (d[1] - d[0]) + shift
+    for tr, sign in ((left, 1.0), (right, -1.0)):  # each paints its side of the plane and the dead band
         own = tr.planned_index[tr.planned_index == np.floor(tr.planned_index)].astype(int)
-        assert np.all(sign * y[own] > -band - 1e-9)
+        assert np.all(sign * side[own] > -band - 1e-9)
     # every planned sprayed segment is painted, once, at its planned dwell: nothing lost at the
     # hand-overs (the robot that takes over paints from the other's last waypoint)
     assert rep["speed_held_fraction"] == pytest.approx(1.0, abs=1e-9)
@@ -945,3 +953,25 @@ def test_a_fill_whose_posture_change_swings_through_the_body_is_put_back():
         filled = [out[i].reached for i in range(3, 7)]
         # the filled stretch 3-6 is on the upper posture, 2 rad from waypoint 2's: kept only without the wall
         assert filled == [not wall] * 4 and [free[i] for i in range(3, 7)] == [not wall] * 4
+
+
+def test_the_midplane_moves_so_the_robots_share_the_time():
+    # the plate across the booth and, near the right rail, a cell only the right robot paints: the plane
+    # of the halves moves towards the right rail, so the left robot paints more of the plate
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False,
+                      split_at_midplane=True)
+    roof = _roof_cell(n_pass=6)
+    side = _line([0.0, -1.0, 1.0], [0.8, -1.0, 1.0], [0, -1, 0], 33, 0.6, cell=1)  # 1.3 s along x
+    traj = Trajectory(np.r_[roof.time_s, roof.time_s[-1] + 1.0 + side.time_s],
+                      np.concatenate([roof.world_from_tool, side.world_from_tool]), np.r_[roof.spray_on, side.spray_on],
+                      np.r_[roof.cell_id, side.cell_id], np.r_[roof.pass_id, side.pass_id + roof.pass_id.max() + 1])
+    runs = {}
+    for balance in (0.0, 0.3):
+        with Replayer(None, dataclasses.replace(cfg, midplane_balance_m=balance)) as rp:
+            runs[balance] = rp.run(traj).report
+    even, moved = runs[0.0], runs[0.3]
+    assert even["midplane"]["offset_m"] == 0.0 and moved["midplane"]["offset_m"] > 0.0
+    gap = {b: abs(r["per_robot"]["left"]["planned_s"] - r["per_robot"]["right"]["planned_s"])
+           for b, r in runs.items()}
+    assert gap[0.3] < 0.5 * gap[0.0]
+    assert moved["unreachable"] == 0 and moved["split_cells"] == [0]
