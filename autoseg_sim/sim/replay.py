@@ -67,7 +67,11 @@
    stay the same.  Reported: ``schedule_waits``, ``schedule_wait_s``.
 6. **Collisions** of all robots at once, on their (scheduled) common timeline, sampled at
    every waypoint and every ``collision_step`` of joint motion in between
-   (``schedule.sample_times``).
+   (``schedule.sample_times``).  ``collisions`` counts the colliding samples; as samples are
+   taken along the common timeline, that count moves with the timing of either robot, so
+   ``collision_time_s`` (by kind: ``collision_time_body_s``, ``collision_time_robot_s``) also
+   gives the seconds of the timeline in contact (each sample standing for half the time to its
+   neighbours), which compares runs of different timings.
 
 The result's ``reached`` trajectory is what the deposition integrates: the
 reached tool poses (FK), the scaled segment durations, spray off at every
@@ -1477,6 +1481,8 @@ class Replayer:
         events, pairs, kinds = [], {}, {}
         colliding = 0
         by_kind = {"body": 0, "robot": 0, "self": 0}
+        time_by_kind = {"body": 0.0, "robot": 0.0, "self": 0.0}  # seconds of the timeline in contact
+        span = 0.5 * (np.r_[ts[1:], ts[-1]] - np.r_[ts[0], ts[:-1]])  # the time each sample stands for
         for r, Qr in zip(robots, Q):  # a robot without work stays parked
             if Qr is None:
                 r.ik.set_q(r.model.park())
@@ -1493,6 +1499,8 @@ class Replayer:
             colliding += 1
             for kind in {c.kind for c in contacts}:
                 by_kind[kind] = by_kind.get(kind, 0) + 1
+                time_by_kind[kind] = time_by_kind.get(kind, 0.0) + float(span[s])
+            time_by_kind["any"] = time_by_kind.get("any", 0.0) + float(span[s])
             seen = set()
             for c in contacts:
                 key = (c.kind, c.robot, c.link, c.other, c.other_link)
@@ -1515,6 +1523,7 @@ class Replayer:
         per_track = {tr.name: (ts.copy(), per_robot[tr.name]) for tr in tracks if len(tr.time_s)}
         return events, {"samples": int(len(ts)), "colliding": colliding, "pairs": pairs, "kinds": kinds,
                         **{f"colliding_{k}": int(v) for k, v in by_kind.items()},
+                        **{f"contact_time_{k}_s": float(v) for k, v in time_by_kind.items()},
                         "min_clearance_m": float(min(d.min() for d in per_robot.values())),
                         "clearance_checked_m": float(self.booth.checker.checked_distance_m)}, per_track
 
@@ -1601,6 +1610,9 @@ class Replayer:
             "collisions_body": int(coll.get("colliding_body", 0)),
             "collisions_robot": int(coll.get("colliding_robot", 0)),
             "collisions_self": int(coll.get("colliding_self", 0)),
+            "collision_time_s": float(coll.get("contact_time_any_s", 0.0)),
+            "collision_time_body_s": float(coll.get("contact_time_body_s", 0.0)),
+            "collision_time_robot_s": float(coll.get("contact_time_robot_s", 0.0)),
             "collision_margin_m": float(cfg.collision_margin_m),
             "min_clearance_m": coll.get("min_clearance_m"),
             "clearance_checked_m": coll.get("clearance_checked_m"),

@@ -189,6 +189,24 @@ def test_arm_driven_through_a_box_collides(via_file):
     # the colliding waypoints are those whose bell is inside the box (|x| < 0.2 + bell radius)
     xs = np.array([line.positions[int(round(e["planned_waypoint"])), 0] for e in rep["collision_events"]])
     assert np.all(np.abs(xs) < 0.2 + 0.2)
+    # the time in contact: the samples under the margin, each for half the time to its neighbours
+    span = 0.5 * (np.r_[t[1:], t[-1]] - np.r_[t[0], t[:-1]])
+    assert rep["collision_time_s"] == pytest.approx(span[d < rep["collision_margin_m"]].sum(), rel=1e-12)
+    assert rep["collision_time_body_s"] == rep["collision_time_s"] > 0 and rep["collision_time_robot_s"] == 0
+
+
+def test_contact_time_does_not_depend_on_how_densely_the_timeline_is_sampled():
+    # the arm through the box, the timeline sampled every 0.05 and every 0.0125 rad of joint motion:
+    # four times the colliding samples, about the same seconds in contact
+    line = _line([-0.5, RAIL_Y + 2.0, 1.0], [0.5, RAIL_Y + 2.0, 1.0], [0, 1, 0], 21, 0.5)
+    box = _box([-0.2, RAIL_Y + 1.85, 0.85], [0.2, RAIL_Y + 2.1, 1.15])
+    reps = {}
+    for step in (0.05, 0.0125):
+        with Replayer(box, dataclasses.replace(RIGHT, collision_step=step)) as rp:
+            reps[step] = rp.run(line).report
+    coarse, fine = reps[0.05], reps[0.0125]
+    assert fine["collisions"] >= 2 * coarse["collisions"] > 0
+    assert fine["collision_time_s"] == pytest.approx(coarse["collision_time_s"], rel=0.15)
 
 
 def test_same_motion_in_free_space_and_in_a_concave_slot_has_no_collision(free):
