@@ -20,15 +20,15 @@
    collision-free, or the smoothest, solution is kept; the last joint, when it
    only turns the bell about its axis, keeps its value (``ik.IKSolver``).  What the forward
    sweep leaves unreached is solved backwards from the waypoint after it, and a sprayed stretch
-   that no sweep reaches from seeds spread over the joint ranges (``Replayer._fill_unreached``).  Each cell goes to the robot with
-   the larger fraction of its spraying waypoints reached without collision
+   that no sweep reaches from seeds spread over the joint ranges (``Replayer._fill_unreached``).
+   Each cell goes to the robot with the larger fraction of its spraying waypoints reached without collision
    (ties: the robot whose rail is nearer).  A cell that neither robot reaches
    whole is split between the two, waypoint by waypoint, when the other robot
    reaches spraying waypoints the first does not (reported in ``split_cells``).  With
    ``split_at_midplane`` a cell across the booth is painted in halves instead, each robot its
    side of the plane between the rails (``midplane_split``; the plane moved up to
-   ``midplane_balance_m`` so the robots' planned times come out even; the other robot takes what one does
-   not reach, and the robot taking over a pass also paints from the other's last waypoint, so
+   ``midplane_balance_m`` so the robots' planned times come out even; the other robot takes what
+   one does not reach, and the robot taking over a pass also paints from the other's last waypoint, so
    nothing of the pass is lost; also in ``split_cells``, and in ``midplane_cells``).  A link between blocks of
    one robot is flown by that robot (IK from the end of the previous block);
    a link between blocks of different robots is flown by neither (its
@@ -135,8 +135,6 @@ PASS_RAIL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3)
 #: reaches (``Replayer._fill_unreached``).  On ``focus`` (2026-12-25) the unreached waypoints under
 #: the front bumper lip were reached from 2 to 91 of 200 such seeds, one in ten on average.
 RESTART_SEEDS = 48
-#: Rounds of that search: each looks into the middle of every sprayed stretch still unreached.
-RESTART_ROUNDS = 3
 #: Planned index offset between the via states of a routed joint move (``joint_moves``): they sort
 #: just after the state the move starts from, before any planned waypoint after it.
 VIA_EPS = 1e-4
@@ -578,7 +576,6 @@ class Replayer:
             raise InputError(f"replay: nominal flow must be > 0 cm^3/min, got {nominal_flow_cm3_min}")
         self.nominal_flow_cm3_min = float(nominal_flow_cm3_min)
         self.booth = Booth(surface, self.config, body_via_file=body_via_file)
-        self._midplane_offset = 0.0  # the last _midplane_cells' shift of the plane (m, towards robot 1)
         self._turret_segments = [self._turret_segment(r) for r in self.booth.robots]
 
     def close(self) -> None:
@@ -609,12 +606,16 @@ class Replayer:
         return ends[0], ends[1]
 
     # ------------------------------------------------------------ solving
-    def _midplane_cells(self, traj: Trajectory, owner: np.ndarray, cells) -> dict:
+    def _midplane_cells(self, traj: Trajectory, owner: np.ndarray, cells) -> tuple[dict, float]:
         """The cells painted in halves (``midplane_split``; config ``split_at_midplane``).
 
-        Returns ``{cell: (members, labels)}`` for every cell with at least ``midplane_min_share``
-        of its sprayed waypoints on each robot's side: ``members`` its waypoints (turns included)
-        in order, ``labels`` the robot index of each (``midplane_split.midplane_labels``).
+        Returns ``({cell: (members, labels)}, offset_m)``: every cell with at least
+        ``midplane_min_share`` of its sprayed waypoints on each robot's side of the plane halfway
+        between the rails, ``members`` its waypoints (turns included) in order, ``labels`` the robot
+        index of each (``midplane_split.midplane_labels``) with the plane moved by ``offset_m``
+        towards the second robot (``midplane_split.balancing_offset``, within ``midplane_balance_m``),
+        so that the robots' planned times come out even, each cell given whole counted for the robot
+        whose rail is nearer (the one that solves it first).
         """
         cfg = self.config
         halves, fixed = {}, np.zeros(2)
@@ -631,10 +632,10 @@ class Replayer:
                     halves[c] = (members, d)
                     continue
             near = d[:, sprayed].mean(axis=1) if sprayed.any() else d.mean(axis=1)
-            fixed[int(np.argmin(near))] += after[members].sum()  # given whole: to the nearer rail, first
-        self._midplane_offset = balancing_offset([(d, after[m]) for m, d in halves.values()], fixed,
-                                                 cfg.midplane_balance_m, cfg.midplane_band_m)
-        return {c: (m, midplane_labels(d, cfg.midplane_band_m, self._midplane_offset)) for c, (m, d) in halves.items()}
+            fixed[int(np.argmin(near))] += after[members].sum()
+        offset = balancing_offset([(d, after[m]) for m, d in halves.values()], fixed, cfg.midplane_balance_m,
+                                  cfg.midplane_band_m)
+        return {c: (m, midplane_labels(d, cfg.midplane_band_m, offset)) for c, (m, d) in halves.items()}, offset
 
     def _solve_halves(self, traj: Trajectory, members: np.ndarray, lab: np.ndarray, seg_spray: np.ndarray,
                       sols: list[dict[int, IKSolution]], good: np.ndarray):
@@ -752,7 +753,7 @@ class Replayer:
         into with ``RESTART_SEEDS`` seeds spread over the joint ranges (the carriage within 1 m of the
         target, a generator seeded by the waypoint's index: the same run gives the same result), and
         from a seed that reaches the waypoint in the middle of what is left, the stretch is solved
-        backwards and forwards (``RESTART_ROUNDS`` rounds, on what each round leaves).  A solution is kept only when it is reached, does not jump from the
+        backwards and forwards.  A solution is kept only when it is reached, does not jump from the
         one it continues (``JUMP_RAD``) and, with ``free``, touches neither the body nor the robot.
         On ``focus`` (2026-12-25), 25 sprayed waypoints under the front bumper lip, where the left
         robot stands at the end of its rail, were reached this way and by no seeded sweep.
@@ -789,27 +790,23 @@ class Replayer:
         spray = traj.spray_on[indices]
         lo, hi = np.asarray(robot.model.lower, float), np.asarray(robot.model.upper, float)
         rail = np.flatnonzero(np.asarray(robot.model.prismatic, bool))
-        looked = np.zeros(n, bool)  # waypoints the seeds were tried on (once each)
-        for _ in range(RESTART_ROUNDS):
-            todo = [(a, b) for a, b, m in _runs(miss.astype(np.int64)) if m and spray[a:b].any()]
-            for a, b in todo:
-                mid = a + (b - a) // 2
-                if looked[mid]:
-                    continue
-                looked[mid] = True
-                i = indices[mid]
-                rng = np.random.default_rng(i)
-                for _ in range(RESTART_SEEDS):
-                    seed = lo + (hi - lo) * rng.random(len(lo))
-                    if len(rail) == 1:
-                        k = int(rail[0])
-                        seed[k] = float(np.clip(ik.rail_coordinate(traj.positions[i]) + rng.uniform(-1.0, 1.0),
-                                                lo[k], hi[k]))
-                    if accept(i, seed, False):
-                        miss[mid] = False
-                        sweep(range(mid - 1, a - 1, -1), out[i].q)
-                        sweep(range(mid + 1, b), out[i].q)
-                        break
+        for a, b, m in _runs(miss.astype(np.int64)):
+            if not m or not spray[a:b].any():
+                continue
+            mid = a + (b - a) // 2
+            i = indices[mid]
+            rng = np.random.default_rng(i)
+            for _ in range(RESTART_SEEDS):
+                seed = lo + (hi - lo) * rng.random(len(lo))
+                if len(rail) == 1:
+                    k = int(rail[0])
+                    seed[k] = float(np.clip(ik.rail_coordinate(traj.positions[i]) + rng.uniform(-1.0, 1.0),
+                                            lo[k], hi[k]))
+                if accept(i, seed, False):
+                    miss[mid] = False
+                    sweep(range(mid - 1, a - 1, -1), out[i].q)
+                    sweep(range(mid + 1, b), out[i].q)
+                    break
         if free is not None:
             self._undo_fills_that_swing_through(robot, indices, out, free, before)
 
@@ -1016,8 +1013,8 @@ class Replayer:
         good = np.zeros((len(robots), n), bool)
         cells = sorted({c for _, _, c in blocks})
         tried: dict[int, set[int]] = {}
-        halves = self._midplane_cells(traj, owner, cells) \
-            if split_at_midplane and len(robots) == 2 and block_cell_label is None else {}
+        halves, plane_offset = self._midplane_cells(traj, owner, cells) \
+            if split_at_midplane and len(robots) == 2 and block_cell_label is None else ({}, 0.0)
         copies: list[list[int]] = [[] for _ in robots]  # waypoints a robot also paints to (hand-overs)
         for c, (members, lab) in list(halves.items()):
             lab, hand = self._solve_halves(traj, members, lab, seg_spray, sols, good)
@@ -1173,7 +1170,7 @@ class Replayer:
         report["joint_jumps"] = int(joint_jumps)
         report["spray_breaks"] = int(asm.breaks)
         report["midplane_cells"] = sorted(int(c) for c in halves)
-        report["midplane_offset_m"] = float(self._midplane_offset) if halves else 0.0
+        report["midplane_offset_m"] = float(plane_offset) if halves else 0.0
         report["joint_moves"] = dict(move_stats)
         return ReplayResult(reached, robot_names=tuple(r.name for r in robots), tracks=tuple(tracks),
                             collision_events=tuple(events[: cfg.max_reported]), report=report,
@@ -1481,7 +1478,7 @@ class Replayer:
         events, pairs, kinds = [], {}, {}
         colliding = 0
         by_kind = {"body": 0, "robot": 0, "self": 0}
-        time_by_kind = {"body": 0.0, "robot": 0.0, "self": 0.0}  # seconds of the timeline in contact
+        time_by_kind = {"any": 0.0, "body": 0.0, "robot": 0.0, "self": 0.0}  # seconds of the timeline in contact
         span = 0.5 * (np.r_[ts[1:], ts[-1]] - np.r_[ts[0], ts[:-1]])  # the time each sample stands for
         for r, Qr in zip(robots, Q):  # a robot without work stays parked
             if Qr is None:
@@ -1500,7 +1497,7 @@ class Replayer:
             for kind in {c.kind for c in contacts}:
                 by_kind[kind] = by_kind.get(kind, 0) + 1
                 time_by_kind[kind] = time_by_kind.get(kind, 0.0) + float(span[s])
-            time_by_kind["any"] = time_by_kind.get("any", 0.0) + float(span[s])
+            time_by_kind["any"] += float(span[s])
             seen = set()
             for c in contacts:
                 key = (c.kind, c.robot, c.link, c.other, c.other_link)

@@ -297,9 +297,8 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     pass_of_segment : (n-1,) int, the pass ``0..P-1`` a segment belongs to (a sprayed segment),
         or -1 for a free segment (overshoot, turn, air move, joint move)
     max_factor : largest pass factor; a pass that needs more runs at it, not held (module doc)
-    max_speedup : float or (n-1,) float >= 1, per segment: a free segment may run up to this many
-        times faster than planned where the limits allow (module doc, "Free moves at the limits");
-        1 = never faster than planned
+    max_speedup : float >= 1: a free segment may run up to this many times faster than planned where
+        the limits allow (module doc, "Free moves at the limits"); 1 = never faster than planned
 
     Returns
     -------
@@ -363,11 +362,9 @@ def time_scale_passes(time_s, q, velocity_limits, acceleration_limits, pass_of_s
     k = np.minimum(k, max_factor)
     start = np.where(pid >= 0, planned * k[hp], planned)  # a capped pass: max_factor x planned at most
     # 2. free segments: velocity limit, rest at the ends, then the sweeps over free segments only
-    speedup = np.asarray(max_speedup, np.float64)
-    if speedup.shape not in ((), pid.shape) or not np.all(speedup >= 1.0):
-        raise InputError(f"max_speedup must be >= 1, a number or one per segment ({len(pid)}), "
-                         f"got {np.array2string(speedup, threshold=6)}")
-    s = np.where(held, 1.0 / start, np.minimum(np.where(pid >= 0, 1.0, speedup) / start,
+    if not (max_speedup >= 1.0):
+        raise InputError(f"max_speedup must be >= 1, got {max_speedup!r}")
+    s = np.where(held, 1.0 / start, np.minimum(np.where(pid >= 0, 1.0, float(max_speedup)) / start,
                                                s_vel * (1.0 - 1e-12)))
     if rest_at_ends:
         with np.errstate(divide="ignore"):

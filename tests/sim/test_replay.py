@@ -993,3 +993,26 @@ def test_the_midplane_moves_so_the_robots_share_the_time():
            for b, r in runs.items()}
     assert gap[0.3] < 0.5 * gap[0.0]
     assert moved["unreachable"] == 0 and moved["split_cells"] == [0]
+
+
+def test_free_move_speedup_shortens_the_air_moves_and_leaves_the_passes_as_planned():
+    # two passes 0.8 m apart along x, joined by an air move planned at 0.3 m/s with the spray off
+    a = _line([-0.6, RAIL_Y + 1.4, 1.0], [-0.2, RAIL_Y + 1.4, 1.0], [0, 1, 0], 17, 0.6, cell=0)
+    air = _line([-0.15, RAIL_Y + 1.4, 1.05], [0.55, RAIL_Y + 1.4, 1.05], [0, 1, 0], 15, 0.3)
+    b = _line([0.6, RAIL_Y + 1.4, 1.0], [1.0, RAIL_Y + 1.4, 1.0], [0, 1, 0], 17, 0.6, cell=1)
+    t = np.r_[a.time_s, a.time_s[-1] + 0.2 + air.time_s]
+    t = np.r_[t, t[-1] + 0.2 + b.time_s]
+    traj = Trajectory(t, np.concatenate([a.world_from_tool, air.world_from_tool, b.world_from_tool]),
+                      np.r_[a.spray_on, np.zeros(15, bool), b.spray_on], np.r_[a.cell_id, np.full(15, -1), b.cell_id],
+                      np.r_[a.pass_id, np.full(15, -1), b.pass_id + 1])
+    out = {}
+    for speedup in (1.0, 2.0):
+        with Replayer(None, dataclasses.replace(RIGHT, free_move_speedup=speedup)) as rp:
+            out[speedup] = rp.run(traj)
+    slow, fast = out[1.0], out[2.0]
+    assert fast.report["unreachable"] == slow.report["unreachable"] == 0
+    assert fast.report["cycle_time_s"] < slow.report["cycle_time_s"] - 0.5   # the 2.3 s air move
+    for r in (slow, fast):  # the passes at their planned speed either way
+        assert r.report["speed_held_fraction"] == pytest.approx(1.0, abs=1e-9)
+    sprayed = (lambda tr: np.diff(tr.time_s)[tr.segment_spray])  # noqa: E731
+    np.testing.assert_allclose(sprayed(fast.reached), sprayed(slow.reached), rtol=1e-9)
