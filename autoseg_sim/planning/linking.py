@@ -5,6 +5,18 @@ Within a cell (``cell_sequence``):
 * passes are painted in order of their level (offset distance), back and
   forth: each pass starts at the end nearer to where the previous one
   finished;
+* the fill passes (``Pass.fill``, the path stage's gap filling) are then
+  moved, one at a time and either way round, to the place in the sequence
+  where they add the least estimated link time (``shorter_pass_order`` with
+  only them movable), starting from the level order and from the regular
+  passes back and forth among themselves with the fill passes after them;
+  the faster in waypoint time of those and the level order is kept.  By level, a fill pass at a cell's tip or edge sits between two
+  regular passes that end elsewhere, so it cost an air move or a long turn
+  in and out: 0.7-1.0 s for 0.1 s of spraying.  Measured when this was
+  written (``plan``, ideal trajectory, the film the same since no sprayed
+  pose changes): cycle time CGAL sheet 1229 -> 1015 s, Utah teapot 2007 ->
+  1762 s, focus 658 -> 564 s.  ``pass_order = "strict_level"`` keeps every
+  pass in the level order;
 * with ``[plan] pass_order = "shortest"`` that order is then shortened
   (``shorter_pass_order``): moving one pass
   (either way round) elsewhere in the sequence or reversing a run of passes,
@@ -273,7 +285,8 @@ class LinkOptions:
     smoothing_m: float = 0.0  # Gaussian smoothing of the tool path along each pass (tool_poses.smooth_pass)
     axis_smoothing_m: float | None = None  # of the spray axis (tool_poses.pass_tool_frames; None: smoothing_m)
     speed_smoothing_m: float = 0.0  # window of the surface speed ratio (surface_speed.surface_speed_ratio)
-    pass_order: str = "level"  # "shortest": the level order shortened by shorter_pass_order ([plan] pass_order)
+    pass_order: str = "level"  # fill passes moved where they cost least; "strict_level": every pass by level;
+    # "shortest": the level order shortened by shorter_pass_order ([plan] pass_order)
 
 
 def order_passes(passes: list[Pass], start: np.ndarray | None = None) -> list[tuple[int, bool]]:
@@ -315,7 +328,7 @@ def link_time_s(distance_m, turn_max_m: float, speed_m_s: float, retract_m: floa
 
 
 def shorter_pass_order(entries, exits, order: list[tuple[int, bool]], link_time,
-                       max_rounds: int = 50) -> list[tuple[int, bool]]:
+                       max_rounds: int = 50, movable=None) -> list[tuple[int, bool]]:
     """A painting order of runs no slower than ``order`` by the estimated link times.
 
     Parameters
@@ -326,6 +339,9 @@ def shorter_pass_order(entries, exits, order: list[tuple[int, bool]], link_time,
     link_time : callable, distances (array, m) -> times (array, s), e.g. ``link_time_s`` bound to the
         link options
     max_rounds : at most this many rounds of improvement
+    movable : (k,) bool, the runs that may move (None: all); when given, only those runs are moved
+        (either way round) and no run of positions is reversed, so the others keep their order and
+        direction
 
     Each round tries, for every position, moving that run (either way round) to the place between
     two others where it adds the least time, and reversing every run of consecutive positions
@@ -367,6 +383,9 @@ def shorter_pass_order(entries, exits, order: list[tuple[int, bool]], link_time,
         while pos < len(seq):
             i, r = seq[pos], rev[pos]
             n = len(seq)
+            if movable is not None and not movable[i]:
+                pos += 1
+                continue
             prev_end = end(seq[pos - 1], rev[pos - 1]) if pos > 0 else None
             next_start = start(seq[pos + 1], rev[pos + 1]) if pos + 1 < n else None
             removed = 0.0
@@ -399,7 +418,7 @@ def shorter_pass_order(entries, exits, order: list[tuple[int, bool]], link_time,
                 improved = True
             pos += 1
         # reverse a run of positions (2-opt)
-        n = len(seq)
+        n = len(seq) if movable is None else 0
         for a in range(n - 1):
             for b in range(a + 1, n):
                 if a == 0 and b == n - 1:
@@ -565,11 +584,14 @@ class CellLinker:
                          np.full(n - 1, self.o.speed_m_s))
 
     def cell_sequence(self, passes: list[Pass], pass_ids: list[int], cell: int) -> Waypoints:
-        """All passes of a cell linked back and forth, in the level order, or with ``pass_order =
-        "shortest"`` in the shorter of it and the order ``shorter_pass_order`` finds from it (module doc)."""
+        """All passes of a cell linked back and forth, in the level order, or in the fastest of it and the
+        orders ``shorter_pass_order`` finds: with ``pass_order = "level"`` (and fill passes among them)
+        moving only the fill passes, from the level order and from ``_regular_first``; with
+        ``"shortest"`` moving any pass, from the level order (module doc)."""
         level = order_passes(passes)
         forward = {}
-        if len(passes) >= 3 and self.o.pass_order == "shortest":
+        if len(passes) >= 3 and self.o.pass_order in ("shortest", "level") and (
+                self.o.pass_order == "shortest" or any(p.fill for p in passes)):
             for i, p in enumerate(passes):
                 forward[i] = self.pass_waypoints(p, pass_ids[i])
             entries = np.stack([forward[i].W[0, :3, 3] for i in range(len(passes))])
@@ -578,22 +600,50 @@ class CellLinker:
                 if p.closed:  # a loop starts and ends at the same place whichever way round
                     exits[i] = entries[i]
             o, air = self.o, self.air
-            shorter = shorter_pass_order(
-                entries, exits, level,
-                lambda d: link_time_s(d, o.turn_max_m, o.speed_m_s, air.retract_m, air.speed_m_s))
-            if shorter != level:
-                counts = (self.turns, self.air.count, self.air.unclear)
-                a = self._sequence(passes, pass_ids, cell, level, forward)
-                ca = (self.turns, self.air.count, self.air.unclear)
-                self.turns, self.air.count, self.air.unclear = counts
-                b = self._sequence(passes, pass_ids, cell, shorter, forward)
-                ta = times_for(a.W, a.seg_speed, a.seg_exact)[-1]
-                tb = times_for(b.W, b.seg_speed, b.seg_exact)[-1]
-                if tb < ta:
-                    return b
-                self.turns, self.air.count, self.air.unclear = ca
-                return a
+
+            def link_time(d):
+                return link_time_s(d, o.turn_max_m, o.speed_m_s, air.retract_m, air.speed_m_s)
+
+            if o.pass_order == "shortest":
+                candidates = [shorter_pass_order(entries, exits, level, link_time)]
+            else:
+                movable = np.array([p.fill for p in passes])
+                candidates = [shorter_pass_order(entries, exits, start, link_time, movable=movable)
+                              for start in (level, self._regular_first(passes, movable))]
+            return self._fastest(passes, pass_ids, cell, [level] + candidates, forward)
         return self._sequence(passes, pass_ids, cell, level, forward)
+
+    @staticmethod
+    def _regular_first(passes: list[Pass], fill: np.ndarray) -> list[tuple[int, bool]]:
+        """The regular passes back and forth among themselves by level, then the fill passes by level
+        from where the last regular one ends (a start for moving the fill passes to where they cost least:
+        by level the regular passes' directions are chosen around the fill passes between them)."""
+        reg, fills = np.flatnonzero(~fill), np.flatnonzero(fill)
+        out = [(int(reg[i]), r) for i, r in order_passes([passes[i] for i in reg])]
+        end = None
+        if out:
+            last = passes[out[-1][0]]
+            end = last.points[0] if out[-1][1] else last.points[-1]
+        return out + [(int(fills[i]), r) for i, r in order_passes([passes[i] for i in fills], end)]
+
+    def _fastest(self, passes: list[Pass], pass_ids: list[int], cell: int, orders: list[list[tuple[int, bool]]],
+                 forward: dict[int, Waypoints]) -> Waypoints:
+        """The sequence of the order whose waypoints take least time (the first of equals; ``orders[0]``,
+        the level order, when no other is faster), with the turn and air-move counts of that one."""
+        counts = (self.turns, self.air.count, self.air.unclear)
+        best = None
+        seen = []
+        for order in orders:
+            if order in seen:
+                continue
+            seen.append(order)
+            self.turns, self.air.count, self.air.unclear = counts
+            wp = self._sequence(passes, pass_ids, cell, order, forward)
+            t = times_for(wp.W, wp.seg_speed, wp.seg_exact)[-1]
+            if best is None or t < best[0]:
+                best = (t, wp, (self.turns, self.air.count, self.air.unclear))
+        self.turns, self.air.count, self.air.unclear = best[2]
+        return best[1]
 
     def _sequence(self, passes: list[Pass], pass_ids: list[int], cell: int, order: list[tuple[int, bool]],
                   forward: dict[int, Waypoints]) -> Waypoints:

@@ -146,12 +146,15 @@ class PlanConfig(ConfigTable):
                "pass at speed_m_s",
         "computed": "film for both planners"})
     pass_order: str = field(default="level", metadata={
-        "choices": ("level", "shortest"),
-        "doc": "the order of a cell's passes: level (by offset, back and forth) or shortest (the level order "
-               "shortened by moving a pass or reversing a run where the links take less time, "
-               "linking.shorter_pass_order). shortest cuts the ideal cycle (CGAL sheet 1338 -> 918 s, focus "
-               "670 -> 516 s) but the robots follow it worse (sphere_cap with the robots: cv 0.046 -> 0.113, "
-               "waypoints reached 98.4 -> 93.9 %; focus cv 0.047 -> 0.058), so level is the default"})
+        "choices": ("level", "strict_level", "shortest"),
+        "doc": "the order of a cell's passes: level (by offset, back and forth, each gap-filling pass moved to "
+               "where it adds the least link time: ideal cycle CGAL sheet 1229 -> 1015 s, teapot 2007 -> "
+               "1762 s, focus 658 -> 564 s against strict_level, the film the same), strict_level (every "
+               "pass by offset) or shortest (the level order shortened by moving any pass or reversing a run "
+               "where the links take less time, linking.shorter_pass_order). shortest cuts the ideal cycle "
+               "(CGAL sheet 1338 -> 918 s, focus 670 -> 516 s) but the robots follow it worse (sphere_cap "
+               "with the robots: cv 0.046 -> 0.113, waypoints reached 98.4 -> 93.9 %; focus cv 0.047 -> "
+               "0.058), so level is the default"})
     max_speed_m_s: float = field(default=1.5, metadata={
         "gt": 0.0, "max": 10.0, "unit": "m/s",
         "doc": "fastest a pass may be painted (the top of the 0.6-1.5 m/s TCP speeds of robot bells)"})

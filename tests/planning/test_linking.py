@@ -238,3 +238,68 @@ def test_cell_sequence_paints_interleaved_fill_passes_with_fewer_air_moves():
     # the same sprayed poses, passes only reordered
     key = lambda w: np.sort(np.round(w.W[w.spray][:, :3, 3], 9).view([("", float)] * 3).ravel())  # noqa: E731
     assert np.array_equal(key(wp), key(level))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_only_the_movable_runs_move(seed):
+    # 6 regular runs back and forth and 3 movable runs at random places: the regular runs keep their
+    # order and direction, every movable run goes either way round to wherever it adds least, and the
+    # order is never slower than the start
+    rng = np.random.default_rng(seed)
+    y = 0.075 * np.arange(6)
+    E = np.c_[np.zeros(6), y, np.zeros(6)]
+    X = E + [1.0, 0, 0]
+    Ef = rng.uniform(0.0, 1.0, (3, 3)) * [1.0, 0.4, 0.0]
+    Xf = Ef + rng.normal(scale=0.05, size=(3, 3)) * [1.0, 1.0, 0.0]
+    E, X = np.r_[E, Ef], np.r_[X, Xf]
+    start = [(i, i % 2 == 1) for i in range(3)] + [(6, False)] + [(i, i % 2 == 1) for i in range(3, 6)] + [
+        (7, False), (8, False)]
+    movable = np.r_[np.zeros(6, bool), np.ones(3, bool)]
+    got = shorter_pass_order(E, X, start, _t, movable=movable)
+    assert sorted(i for i, _ in got) == list(range(9))
+    assert [(i, r) for i, r in got if i < 6] == [(i, i % 2 == 1) for i in range(6)]
+    assert _order_time(E, X, got, _t) <= _order_time(E, X, start, _t) + 1e-12
+    # no single movable run can be put anywhere better (either way round)
+    for m in range(6, 9):
+        rest = [x for x in got if x[0] != m]
+        here = _order_time(E, X, got, _t)
+        for slot in range(len(rest) + 1):
+            for r in (False, True):
+                alt = rest[:slot] + [(m, r)] + rest[slot:]
+                assert _order_time(E, X, alt, _t) >= here - 1e-6
+
+
+def test_fill_passes_are_painted_where_they_cost_least():
+    """Four 1 m passes back and forth and, between them by level, short fill passes in the middle of the
+    cell (further than a turn from any pass end): by level each fill pass costs an air move in and one
+    out (pass_order = "strict_level"); the default level order keeps the regular passes as they were and
+    paints the fill passes one after the other: fewer air moves, a shorter sequence, the same sprayed
+    poses."""
+    from dataclasses import replace
+
+    s = np.linspace(0.0, 1.0, 41)
+    N1 = np.tile([0.0, 0.0, 1.0], (len(s), 1))
+    passes = [replace(_pass(np.c_[s, np.full_like(s, 0.075 * k), np.zeros_like(s)], N1), level_m=0.075 * k)
+              for k in range(4)]
+    f = np.linspace(0.0, 0.1, 5)
+    Nf = np.tile([0.0, 0.0, 1.0], (len(f), 1))
+    for k in range(3):   # one between each pair of regular passes by level
+        P = np.c_[0.45 + f, np.full_like(f, 0.075 * k + 0.0375), np.zeros_like(f)]
+        passes.append(replace(_pass(P, Nf), level_m=0.075 * k + 0.0375, fill=True))
+
+    def run(order):
+        lk = _linker()
+        lk.o = LinkOptions(standoff_m=H, speed_m_s=V0, overshoot_m=0.1, turn_max_m=0.35, clearance_m=0.1,
+                           pass_order=order)
+        wp = lk.cell_sequence(passes, list(range(len(passes))), 0)
+        return lk, wp, times_for(wp.W, wp.seg_speed, wp.seg_exact)[-1]
+
+    strict, wp_s, t_s = run("strict_level")
+    level, wp_l, t_l = run("level")
+    assert strict.air.count == 6 and level.air.count <= 2
+    assert t_l < 0.9 * t_s
+    # the regular passes in their order, each the same way round
+    regular = lambda wp: [int(p) for p in dict.fromkeys(wp.pass_[wp.spray]) if p < 4]  # noqa: E731
+    assert regular(wp_l) == regular(wp_s) == [0, 1, 2, 3]
+    key = lambda w: np.sort(np.round(w.W[w.spray][:, :3, 3], 9).view([("", float)] * 3).ravel())  # noqa: E731
+    assert np.array_equal(key(wp_l), key(wp_s))
