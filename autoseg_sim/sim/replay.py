@@ -399,6 +399,11 @@ def _offset_profiles(off: np.ndarray, step: float) -> list[np.ndarray]:
     return kept
 
 
+def _mean_or_none(values: np.ndarray) -> float | None:
+    """The mean of ``values`` as a float, or None where there are none."""
+    return float(np.mean(values)) if len(values) else None
+
+
 def _point_segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     d = b - a
     L2 = float(d @ d)
@@ -1059,7 +1064,8 @@ class Replayer:
                 members, lab = halves[c]
                 robot_of[members] = lab
                 sprayed = traj.spray_on[members]
-                cell_scores[c] = {r.name: float(good[r.index, members[sprayed & (lab == r.index)]].mean())
+                # a side the shifted plane leaves without sprayed waypoints has no score (None, not NaN)
+                cell_scores[c] = {r.name: _mean_or_none(good[r.index, members[sprayed & (lab == r.index)]])
                                   for r in robots}
                 split_cells.append(c)
                 assignment[c] = "split"
