@@ -125,6 +125,14 @@ class CollisionChecker:
                                  physicsClientId=self.client)
         return any(c[8] < self.margin_m for c in pts)
 
+    def robots_distance(self, robot_a: str, robot_b: str, up_to_m: float) -> float:
+        """Smallest distance between the collision geometry of two robots at the current joint
+        states, or ``inf`` where none is closer than ``up_to_m`` (PyBullet ``getClosestPoints`` of the
+        two bodies alone, as ``robots_touch``; they touch when it is under ``margin_m``)."""
+        pts = p.getClosestPoints(self._body_of_robot[robot_a], self._body_of_robot[robot_b], float(up_to_m),
+                                 physicsClientId=self.client)
+        return min((c[8] for c in pts), default=float("inf"))
+
     def contacts(self) -> list[Contact]:
         """Contacts at the current joint states (robot-robot pairs reported once)."""
         p.performCollisionDetection(physicsClientId=self.client)

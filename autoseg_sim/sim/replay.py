@@ -124,6 +124,9 @@ HANDOVER_EPS = 1e-6
 #: Largest step of a revolute joint between two consecutive solved waypoints (rad) that is not a
 #: jump (waypoints are a few cm apart: a smooth pass moves a joint by hundredths of a radian).
 JUMP_RAD = 0.2
+#: The schedule's robot-robot checks ask for the robots' distance up to this far (m), and skip the
+#: samples until the motion since could have closed it (``Replayer._robot_contact``).
+CONTACT_LOOKAHEAD_M = 1.0
 #: Largest step of the carriage's offset from the bell along the rail between two waypoints of a
 #: pass (m) that ``choose_rail_per_pass`` leaves as it is.  Waypoints 2.5 cm apart at 0.75 m/s are
 #: 33 ms apart: a 5 mm step there and back is 4.5 m/s^2 on the carriage, over its 4 m/s^2 limit.
@@ -1418,13 +1421,36 @@ class Replayer:
 
     # ------------------------------------------------------------ schedule
     def _robot_contact(self, Qa: np.ndarray, Qb: np.ndarray) -> np.ndarray:
-        """(m,) the two robots touch (a robot-robot contact within the margin) at ``Qa[i]``, ``Qb[i]``."""
+        """(m,) the two robots touch (a robot-robot contact within the margin) at ``Qa[i]``, ``Qb[i]``
+        (the samples of a timeline in time order, each pair joint-linear to the next).
+
+        Conservative advancement: where the robots are a distance ``d`` apart, the samples after it
+        are not looked at while the motion since bounds how far any point of either robot has moved
+        (``RobotModel.levers_m`` times the joint changes, summed) under ``d`` less the margin: they
+        cannot touch there.  Measured on the shared TORCS car the schedule's contact checks took 156 s
+        of a 614 s replay querying every sample (``CONTACT_LOOKAHEAD_M``)."""
         ra, rb = self.booth.robots
+        checker = self.booth.checker
+        margin = checker.margin_m
         out = np.zeros(len(Qa), bool)
+        la, lb = ra.model.levers_m, rb.model.levers_m
+        if la is None or lb is None or not (np.all(np.isfinite(la)) and np.all(np.isfinite(lb))):
+            for i in range(len(Qa)):
+                ra.ik.set_q(Qa[i])
+                rb.ik.set_q(Qb[i])
+                out[i] = checker.robots_touch(ra.name, rb.name)
+            return out
+        moved = np.r_[0.0, np.abs(np.diff(Qa, axis=0)) @ la + np.abs(np.diff(Qb, axis=0)) @ lb]
+        room = 0.0  # how far the robots may still move towards each other without touching
         for i in range(len(Qa)):
+            room -= moved[i]
+            if room > 0.0:
+                continue
             ra.ik.set_q(Qa[i])
             rb.ik.set_q(Qb[i])
-            out[i] = self.booth.checker.robots_touch(ra.name, rb.name)
+            d = checker.robots_distance(ra.name, rb.name, CONTACT_LOOKAHEAD_M)
+            out[i] = d < margin
+            room = min(d, CONTACT_LOOKAHEAD_M) - margin
         return out
 
     def _schedule(self, states: list[list[_State]], scalings: list[TimeScaling]) -> Schedule | None:

@@ -68,6 +68,10 @@ class RobotModel:
     reach_bound_m: float = float("inf")
     #: name of the first revolute joint (the turret, whose origin ``reach_bound_m`` is from).
     turret_joint: str = ""
+    #: (dof,) how far any point of the robot's collision geometry can move per unit of each joint
+    #: (``lever_bounds``): 1 for a prismatic joint, for a revolute one an upper bound of the distance
+    #: from its axis to the farthest collision geometry after it, metres per radian.  None: unknown.
+    levers_m: np.ndarray | None = None
 
     @property
     def dof(self) -> int:
@@ -105,7 +109,63 @@ class RobotModel:
         vel = self.velocity * float(velocity_scale)
         vel.setflags(write=False)
         return RobotModel(self.urdf_path, self.name, self.joint_names, self.prismatic, lower, upper, vel, acc,
-                          self.tcp_link, self.reach_bound_m, self.turret_joint)
+                          self.tcp_link, self.reach_bound_m, self.turret_joint, self.levers_m)
+
+
+def _geometry_extent_m(geometry: ET.Element | None) -> float:
+    """Upper bound of the distance from a collision element's geometry origin to its farthest point
+    (box: half diagonal; cylinder: sqrt(r^2 + (l/2)^2); sphere: r; a mesh or anything else: inf)."""
+    if geometry is None or len(geometry) == 0:
+        return 0.0
+    g = geometry[0]
+    try:
+        if g.tag == "box":
+            return 0.5 * float(np.linalg.norm([float(v) for v in g.get("size", "").split()]))
+        if g.tag == "cylinder":
+            return math.hypot(float(g.get("radius")), 0.5 * float(g.get("length")))
+        if g.tag == "sphere":
+            return float(g.get("radius"))
+    except (TypeError, ValueError):
+        return float("inf")
+    return float("inf")
+
+
+def lever_bounds(root: ET.Element, joints: list[ET.Element]) -> np.ndarray:
+    """(dof,) for each movable joint of the serial chain ``joints`` (URDF joint elements in chain
+    order, fixed ones included), how far any point of the collision geometry after it moves per unit
+    of the joint: 1 for a prismatic joint; for a revolute one the largest, over the links after it, of
+    the distance from its origin to the link's frame (bounded by the sum of the joint offsets in
+    between) plus the link's collision extent (``_geometry_extent_m`` plus the element's offset).  The
+    distance from the axis is at most that from the origin, so a joint turning by ``dq`` moves no point
+    farther than ``lever * |dq|``, and a joint-linear motion ``dq`` moves none farther than
+    ``sum(levers * |dq|)``."""
+    extent = {}
+    for ln in root.findall("link"):
+        e = 0.0
+        for c in ln.findall("collision"):
+            o = c.find("origin")
+            off = 0.0 if o is None else float(np.linalg.norm([float(v) for v in o.get("xyz", "0 0 0").split()]))
+            e = max(e, off + _geometry_extent_m(c.find("geometry")))
+        extent[ln.get("name")] = e
+    offs = []
+    for j in joints:
+        o = j.find("origin")
+        offs.append(0.0 if o is None else float(np.linalg.norm([float(v) for v in o.get("xyz", "0 0 0").split()])))
+    out = []
+    for i, j in enumerate(joints):
+        if j.get("type") == "fixed":
+            continue
+        if j.get("type") == "prismatic":
+            out.append(1.0)
+            continue
+        lever, path = 0.0, 0.0
+        for k in range(i, len(joints)):
+            if k > i:
+                path += offs[k]
+            child = joints[k].find("child")
+            lever = max(lever, path + extent.get(None if child is None else child.get("link"), 0.0))
+        out.append(lever)
+    return np.array(out, float)
 
 
 def load_robot_model(urdf_path: str | os.PathLike | None = None) -> RobotModel:
@@ -162,5 +222,7 @@ def load_robot_model(urdf_path: str | os.PathLike | None = None) -> RobotModel:
     prismatic = np.array(prism, bool)
     for a in (lower, upper, velocity, acc, prismatic):
         a.setflags(write=False)
+    levers = lever_bounds(root, root.findall("joint"))
+    levers.setflags(write=False)
     return RobotModel(path, root.get("name", path.stem), tuple(names), prismatic, lower, upper, velocity, acc,
-                      TCP_LINK, reach if turret else float("inf"), turret)
+                      TCP_LINK, reach if turret else float("inf"), turret, levers)

@@ -58,3 +58,60 @@ def test_config_from_toml_table():
                 {"acceleration_limits": [1, 2]}, {"ik_max_iterations": 0}, {"nonsense": 1}):
         with pytest.raises(InputError, match=r"config \[robot\]"):
             from_mapping(RobotConfig, bad, section="robot")
+
+
+def test_levers_bound_how_far_the_geometry_moves():
+    # turning one joint by dq moves no point of the robot farther than lever * |dq|: checked on points
+    # of the bounding sphere of every collision element after it (six points on each sphere, fixed in
+    # their link's frame, placed by PyBullet's forward kinematics)
+    import xml.etree.ElementTree as ET
+
+    import pybullet as p
+
+    from autoseg_sim.sim.robot_model import _geometry_extent_m, load_robot_model
+
+    m = load_robot_model()
+    assert m.levers_m.shape == (m.dof,) and m.levers_m[0] == 1.0
+    assert np.all(m.levers_m[1:] > 0) and np.all(np.diff(m.levers_m[1:]) <= 1e-12)  # shorter towards the wrist
+    root = ET.parse(m.urdf_path).getroot()
+    local = {}
+    for ln in root.findall("link"):
+        pts = []
+        for c in ln.findall("collision"):
+            o = c.find("origin")
+            c0 = np.zeros(3) if o is None else np.array([float(v) for v in o.get("xyz", "0 0 0").split()])
+            r = _geometry_extent_m(c.find("geometry"))
+            pts.append(c0 + r * np.vstack([np.eye(3), -np.eye(3)]))
+        if pts:
+            local[ln.get("name")] = np.concatenate(pts)
+    cid = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(m.urdf_path), useFixedBase=True, physicsClientId=cid)
+        info = [p.getJointInfo(body, j, physicsClientId=cid) for j in range(p.getNumJoints(body, physicsClientId=cid))]
+        idx = {i[1].decode(): i[0] for i in info}
+        link_of = {i[12].decode(): i[0] for i in info}
+        rng = np.random.default_rng(3)
+
+        def points(q):
+            for name, v in zip(m.joint_names, q):
+                p.resetJointState(body, idx[name], float(v), physicsClientId=cid)
+            out = []
+            for name, P in local.items():
+                if name not in link_of:
+                    continue  # the base link: moves with nothing
+                st = p.getLinkState(body, link_of[name], computeForwardKinematics=True, physicsClientId=cid)
+                R = np.array(p.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+                out.append(np.asarray(st[4]) + P @ R.T)
+            return np.concatenate(out)
+
+        for _ in range(20):
+            q = rng.uniform(m.lower, m.upper)
+            q[0] = 0.0
+            for k in range(1, m.dof):
+                q2 = q.copy()
+                q2[k] = np.clip(q[k] + rng.uniform(-0.3, 0.3), m.lower[k], m.upper[k])
+                moved = np.linalg.norm(points(q2) - points(q), axis=1).max()
+                assert moved <= m.levers_m[k] * abs(q2[k] - q[k]) + 1e-9
+                assert moved >= 0.2 * m.levers_m[k] * abs(q2[k] - q[k]) - 1e-9 or abs(q2[k] - q[k]) < 1e-6
+    finally:
+        p.disconnect(cid)
