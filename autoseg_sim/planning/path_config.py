@@ -57,9 +57,11 @@ class PathConfig(ConfigTable):
         "doc": "hierarchical planner: a cell whose border runs along the passes of a cell planned before it "
                "(in one geometric cell) places its outermost pass one spacing from theirs across the seam, "
                "its other passes evenly spaced at most one spacing apart (planning.seam_levels). Off by "
-               "default: it makes the ideal film more uniform (extruded_hole cv 0.022 -> 0.017, focus 0.019 "
-               "-> 0.018) but the robots hold the resulting focus plan worse (focus at 0.04 with the robots "
-               "cv 0.024 -> 0.035, the free-edge band 0.032 -> 0.085)"})
+               "default: it makes the ideal film more uniform (extruded_hole cv 0.022 -> 0.016, focus 0.019 "
+               "-> 0.018; measured 2026-12-25) and focus with the robots too (cv 0.0208 -> 0.0188), but on "
+               "sphere_cap the two robots' halves of the middle cell then touch (17 samples), so the replay "
+               "paints it whole from one side: at 0.03 m cycle 41.6 -> 53.4 s, cv 0.018 -> 0.019 (the "
+               "regression case +11.8 %, over its 10 % bound), and at 0.02 m 30 robot-robot samples"})
 
 
 def resolve_path_options(config: PathConfig, spray_config, *, spacing_m: float,
