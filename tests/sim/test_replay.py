@@ -995,6 +995,29 @@ def test_the_midplane_moves_so_the_robots_share_the_time():
     assert moved["unreachable"] == 0 and moved["split_cells"] == [0]
 
 
+def test_a_side_the_moved_plane_leaves_empty_scores_none():
+    # a narrow plate across the booth and a long cell only the right robot paints: the plane of the
+    # halves moves the whole 0.3 m towards the right rail, past the plate, so the right robot has no
+    # sprayed waypoint of it: its score of that cell is None (the mean of nothing was NaN, with a
+    # RuntimeWarning on the console)
+    import warnings
+
+    cfg = RobotConfig(layout="fixed", center_on_surface=False, lateral_offset_m=1.6, check_collisions=False,
+                      split_at_midplane=True, midplane_balance_m=0.3)
+    roof = _roof_cell(n_pass=3, half_width=0.15)
+    side = _line([0.0, -1.0, 1.0], [2.0, -1.0, 1.0], [0, -1, 0], 81, 0.6, cell=1)
+    traj = Trajectory(np.r_[roof.time_s, roof.time_s[-1] + 1.0 + side.time_s],
+                      np.concatenate([roof.world_from_tool, side.world_from_tool]), np.r_[roof.spray_on, side.spray_on],
+                      np.r_[roof.cell_id, side.cell_id], np.r_[roof.pass_id, side.pass_id + roof.pass_id.max() + 1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with Replayer(None, cfg) as rp:
+            rep = rp.run(traj).report
+    assert rep["midplane"]["offset_m"] == pytest.approx(0.3) and rep["split_cells"] == [0]
+    assert rep["cell_scores"]["0"] == {"left": 1.0, "right": None}
+    assert rep["unreachable"] == 0
+
+
 def test_free_move_speedup_shortens_the_air_moves_and_leaves_the_passes_as_planned():
     # two passes 0.8 m apart along x, joined by an air move planned at 0.3 m/s with the spray off
     a = _line([-0.6, RAIL_Y + 1.4, 1.0], [-0.2, RAIL_Y + 1.4, 1.0], [0, 1, 0], 17, 0.6, cell=0)
