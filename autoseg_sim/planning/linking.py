@@ -10,13 +10,19 @@ Within a cell (``cell_sequence``):
   where they add the least estimated link time (``shorter_pass_order`` with
   only them movable), starting from the level order and from the regular
   passes back and forth among themselves with the fill passes after them;
-  the faster in waypoint time of those and the level order is kept.  By level, a fill pass at a cell's tip or edge sits between two
-  regular passes that end elsewhere, so it cost an air move or a long turn
-  in and out: 0.7-1.0 s for 0.1 s of spraying.  Measured when this was
-  written (``plan``, ideal trajectory, the film the same since no sprayed
-  pose changes): cycle time CGAL sheet 1229 -> 1015 s, Utah teapot 2007 ->
-  1762 s, focus 658 -> 564 s.  ``pass_order = "strict_level"`` keeps every
-  pass in the level order;
+  the fastest in waypoint time of those and the level order is kept.  By
+  level, a fill pass at a cell's tip or edge sits between two regular
+  passes that end elsewhere, so it cost an air move or a long turn in and
+  out: 0.7-1.0 s for 0.1 s of spraying.  Measured when this was written
+  (``plan``, ideal trajectory, the film the same since no sprayed pose
+  changes): cycle time CGAL sheet 1229 -> 973 s, Utah teapot 2007 ->
+  1699 s, the TORCS car 1591 -> 1319 s, focus 658 -> 564 s.  Linking the
+  three orders costs time: ``scripts/bench_plan.py`` on focus at 1.15M
+  faces, side by side with the strict level order, linking 2.2 -> 4.0 s,
+  the plan step 60.0 -> 60.9 s (49.9 s run alone).  Keeping only the
+  start whose estimate is faster saves one of the three but gives away
+  3-6 s of cycle (CGAL sheet 976 s, teapot 1706 s).
+  ``pass_order = "strict_level"`` keeps every pass in the level order;
 * with ``[plan] pass_order = "shortest"`` that order is then shortened
   (``shorter_pass_order``): moving one pass
   (either way round) elsewhere in the sequence or reversing a run of passes,
@@ -590,8 +596,9 @@ class CellLinker:
         ``"shortest"`` moving any pass, from the level order (module doc)."""
         level = order_passes(passes)
         forward = {}
-        if len(passes) >= 3 and self.o.pass_order in ("shortest", "level") and (
-                self.o.pass_order == "shortest" or any(p.fill for p in passes)):
+        reorder = self.o.pass_order == "shortest" or (self.o.pass_order == "level"
+                                                        and any(p.fill for p in passes))
+        if len(passes) >= 3 and reorder:
             for i, p in enumerate(passes):
                 forward[i] = self.pass_waypoints(p, pass_ids[i])
             entries = np.stack([forward[i].W[0, :3, 3] for i in range(len(passes))])

@@ -148,8 +148,8 @@ class PlanConfig(ConfigTable):
     pass_order: str = field(default="level", metadata={
         "choices": ("level", "strict_level", "shortest"),
         "doc": "the order of a cell's passes: level (by offset, back and forth, each gap-filling pass moved to "
-               "where it adds the least link time: ideal cycle CGAL sheet 1229 -> 1015 s, teapot 2007 -> "
-               "1762 s, focus 658 -> 564 s against strict_level, the film the same), strict_level (every "
+               "where it adds the least link time: ideal cycle CGAL sheet 1229 -> 973 s, teapot 2007 -> "
+               "1699 s, focus 658 -> 564 s against strict_level, the film the same), strict_level (every "
                "pass by offset) or shortest (the level order shortened by moving any pass or reversing a run "
                "where the links take less time, linking.shorter_pass_order). shortest cuts the ideal cycle "
                "(CGAL sheet 1338 -> 918 s, focus 670 -> 516 s) but the robots follow it worse (sphere_cap "

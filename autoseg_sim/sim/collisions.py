@@ -121,9 +121,7 @@ class CollisionChecker:
         2026-12-25), is not looked at.  The same pairs within the same margin as the ``"robot"``
         contacts of ``contacts()``.
         """
-        pts = p.getClosestPoints(self._body_of_robot[robot_a], self._body_of_robot[robot_b], self.margin_m,
-                                 physicsClientId=self.client)
-        return any(c[8] < self.margin_m for c in pts)
+        return self.robots_distance(robot_a, robot_b, self.margin_m) < self.margin_m
 
     def robots_distance(self, robot_a: str, robot_b: str, up_to_m: float) -> float:
         """Smallest distance between the collision geometry of two robots at the current joint

@@ -1434,13 +1434,11 @@ class Replayer:
         margin = checker.margin_m
         out = np.zeros(len(Qa), bool)
         la, lb = ra.model.levers_m, rb.model.levers_m
-        if la is None or lb is None or not (np.all(np.isfinite(la)) and np.all(np.isfinite(lb))):
-            for i in range(len(Qa)):
-                ra.ik.set_q(Qa[i])
-                rb.ik.set_q(Qb[i])
-                out[i] = checker.robots_touch(ra.name, rb.name)
-            return out
-        moved = np.r_[0.0, np.abs(np.diff(Qa, axis=0)) @ la + np.abs(np.diff(Qb, axis=0)) @ lb]
+        if la is None or lb is None:  # no bound on the motion (a robot model made by hand): every sample
+            moved = np.full(len(Qa), np.inf)
+        else:  # an unbounded lever (mesh geometry) gives inf as well, or nan where its joint stands still
+            moved = np.r_[0.0, np.abs(np.diff(Qa, axis=0)) @ la + np.abs(np.diff(Qb, axis=0)) @ lb]
+            moved[~np.isfinite(moved)] = np.inf
         room = 0.0  # how far the robots may still move towards each other without touching
         for i in range(len(Qa)):
             room -= moved[i]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from autoseg_sim.sim.config import RobotConfig
 from autoseg_sim.sim.replay import Replayer
@@ -41,8 +42,10 @@ def test_robot_distance_is_what_the_touch_query_sees():
                 q[1:4] = rng.uniform(-1.0, 1.0, 3) * [0.3, 1.2, 1.2]
                 r.ik.set_q(q)
             d = chk.robots_distance(a.name, b.name, 1.0)
-            assert (d < chk.margin_m) == chk.robots_touch(a.name, b.name)
-            assert d == chk.robots_distance(b.name, a.name, 1.0) or abs(d - chk.robots_distance(b.name, a.name, 1.0)) < 1e-9
+            full = any(c.kind == "robot" for c in chk.contacts())
+            assert (d < chk.margin_m) == full
+            assert chk.robots_distance(b.name, a.name, 1.0) == pytest.approx(d, abs=1e-9)
+            assert np.isfinite(d) == (d <= 1.0)
 
 
 def test_robot_contact_skipping_samples_finds_every_touch():
@@ -74,9 +77,9 @@ def test_robot_contact_skipping_samples_finds_every_touch():
                 near[1:4] = rng.uniform(-1.0, 1.0, 3) * [0.3, 0.3, 0.3] + [0.0, 1.0, 1.0]
                 w = np.sin(np.pi * s) ** 2  # far -> near -> far
                 Q.append(far + w * (near - far))
+            calls["n"] = 0
             fast = rp._robot_contact(Q[0], Q[1])
             asked = calls["n"]
-            calls["n"] = 0
             models = [r.model for r in (a, b)]
             for r in (a, b):
                 r.model = dataclasses.replace(r.model, levers_m=None)
